@@ -1,0 +1,29 @@
+# Compile options shared by the project's own targets, linked PRIVATE so that
+# nothing leaks into a consumer's build. Never -march=native: Debian's OpenGV
+# is generic x86-64 and mixing the two breaks Eigen's alignment assumptions.
+add_library(rsslam_options INTERFACE)
+target_compile_features(rsslam_options INTERFACE cxx_std_17)
+target_compile_options(rsslam_options INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wno-deprecated-declarations>)
+if(RSSLAM_SANITIZE)
+  target_compile_options(rsslam_options INTERFACE
+    -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(rsslam_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+# rsslam_add_library(NAME folder ...): one library per top-level folder, sources
+# from its src/, public headers from its include/, alias rsslam::NAME.
+function(rsslam_add_library name)
+  file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+  add_library(rsslam_${name} STATIC ${_sources})
+  add_library(rsslam::${name} ALIAS rsslam_${name})
+  set_target_properties(rsslam_${name} PROPERTIES EXPORT_NAME ${name}
+                        POSITION_INDEPENDENT_CODE ON)
+  target_compile_features(rsslam_${name} PUBLIC cxx_std_17)
+  target_include_directories(rsslam_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(rsslam_${name} PRIVATE $<BUILD_INTERFACE:rsslam_options>)
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set_property(GLOBAL APPEND PROPERTY RSSLAM_EXPORTED_TARGETS rsslam_${name})
+endfunction()

@@ -1,0 +1,53 @@
+// Locating the real data excerpts (../shared/data, or $RSSLAM_SHARED_DATA)
+// and skipping, with a message, where they are absent.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <unistd.h>
+
+namespace rsslam::testing {
+
+inline std::filesystem::path SharedDataDir() {
+  const char* env = std::getenv("RSSLAM_SHARED_DATA");
+  return std::filesystem::path(env && *env ? env : RSSLAM_SHARED_DATA_DEFAULT);
+}
+
+// Path of `relative` under the shared data folder, or empty if it is absent.
+inline std::filesystem::path SharedDataPath(const std::string& relative) {
+  const auto p = SharedDataDir() / relative;
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+// A per-test temporary folder, removed at destruction.
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = info ? std::string(info->test_suite_name()) + "_" + info->name() : "rsslam";
+    for (char& c : name) if (c == '/') c = '_';
+    path_ = std::filesystem::temp_directory_path() /
+            ("rsslam_test_" + name + "_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+}  // namespace rsslam::testing
+
+// Skips the current test when shared data `relative` is missing.
+#define RSSLAM_REQUIRE_SHARED_DATA(var, relative)                                    \
+  const std::filesystem::path var = ::rsslam::testing::SharedDataPath(relative);    \
+  if (var.empty()) {                                                                 \
+    GTEST_SKIP() << "real data not found: " << (::rsslam::testing::SharedDataDir() / \
+                                                (relative))                          \
+                 << " (set RSSLAM_SHARED_DATA to the shared data folder)";           \
+  }
