@@ -19,3 +19,8 @@ foreach(_src ${_tests})
   add_dependencies(${_name} rsslam)
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# find_package(rsslam) from an install tree works for another project.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer ok" TIMEOUT 300)

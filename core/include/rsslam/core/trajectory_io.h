@@ -36,8 +36,9 @@ Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format);
 // KITTI times.txt: one timestamp (s) per line, strictly increasing.
 std::vector<double> ReadTimestamps(const std::string& path);
 
-// Writers use full precision (%.9f s, %.9g elsewhere) and write atomically:
-// to PATH.tmp, then rename, so a reader never sees half a file.
+// Writers print every value with the shortest text that reads back to the
+// same double (EuRoC: integer ns) and write atomically: to PATH.tmp, then
+// rename, so a reader never sees half a file.
 void WriteTumTrajectory(const std::string& path, const Trajectory& trajectory);
 void WriteKittiTrajectory(const std::string& path, const Trajectory& trajectory);
 void WriteEurocTrajectory(const std::string& path, const Trajectory& trajectory);
@@ -45,8 +46,10 @@ void WriteTrajectory(const std::string& path, const Trajectory& trajectory,
                      TrajectoryFormat format);
 
 // Pairs (i_ref, i_est) of poses whose timestamps differ by at most
-// max_difference seconds, each pose used at most once, nearest first (as
-// evo's associate_trajectories). Both inputs must be sorted by time.
+// max_difference seconds, as evo's associate_trajectories: each pose of the
+// shorter trajectory is paired with the nearest pose of the longer one (so a
+// pose of the longer one can, rarely, appear twice). Pairs are sorted by
+// time. Both inputs must be sorted by time.
 std::vector<std::pair<size_t, size_t>> AssociateByTimestamp(const Trajectory& reference,
                                                             const Trajectory& estimate,
                                                             double max_difference);
