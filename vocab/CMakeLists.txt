@@ -1,8 +1,6 @@
-# The vocabulary tree and loop detector (issue 7) have not landed yet: until
-# they do, rsslam::vocab is an interface target so that the layering (and the
-# exported package) is already the final one.
-add_library(rsslam_vocab INTERFACE)
-add_library(rsslam::vocab ALIAS rsslam_vocab)
-set_target_properties(rsslam_vocab PROPERTIES EXPORT_NAME vocab)
-target_link_libraries(rsslam_vocab INTERFACE rsslam::core)
-set_property(GLOBAL APPEND PROPERTY RSSLAM_EXPORTED_TARGETS rsslam_vocab)
+# Vocabulary tree, inverted-index database and loop detector (issue 7).
+# FLANN stays in the .cc files; the RANSAC engine (proposals) verifies loops.
+rsslam_add_library(vocab)
+target_link_libraries(rsslam_vocab
+  PUBLIC rsslam::core rsslam::proposals
+  PRIVATE flann::flann_cpp PkgConfig::LZ4)

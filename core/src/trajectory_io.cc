@@ -33,8 +33,9 @@ std::string Exact(double v) {
   return std::string(buf, result.ptr);
 }
 
-void CheckIncreasing(const std::string& path, int line, double previous, double current) {
-  if (current == previous) {
+void CheckIncreasing(const std::string& path, int line, double previous, double current,
+                     bool allow_duplicates = false) {
+  if (current == previous && !allow_duplicates) {
     throw InputError(path, line, "duplicate timestamp " + Exact(current) +
                                      ": expected strictly increasing timestamps");
   }
@@ -112,6 +113,10 @@ TrajectoryFormat TrajectoryFormatFromString(const std::string& name) {
 }
 
 Trajectory ReadTumTrajectory(const std::string& path) {
+  return ReadTumTrajectory(path, TrajectoryReadOptions());
+}
+
+Trajectory ReadTumTrajectory(const std::string& path, const TrajectoryReadOptions& read_options) {
   TextTableOptions options;
   options.columns = 8;
   options.column_names = "timestamp tx ty tz qx qy qz qw";
@@ -121,7 +126,10 @@ Trajectory ReadTumTrajectory(const std::string& path) {
   trajectory.reserve(rows.size());
   for (size_t i = 0; i < rows.size(); ++i) {
     const std::vector<double>& v = rows[i].values;
-    if (i > 0) CheckIncreasing(path, rows[i].line, rows[i - 1].values[0], v[0]);
+    if (i > 0) {
+      CheckIncreasing(path, rows[i].line, rows[i - 1].values[0], v[0],
+                      read_options.allow_duplicate_timestamps);
+    }
     StampedPose pose;
     pose.timestamp = v[0];
     pose.T_w_c = SE3(RotationFromQuaternion(path, rows[i].line, v[7], v[4], v[5], v[6]),
@@ -132,6 +140,11 @@ Trajectory ReadTumTrajectory(const std::string& path) {
 }
 
 Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double>& times) {
+  return ReadKittiTrajectory(path, times, TrajectoryReadOptions());
+}
+
+Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double>& times,
+                               const TrajectoryReadOptions& read_options) {
   TextTableOptions options;
   options.columns = 12;
   options.column_names = "row-major 3x4 [R | t]: r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz";
@@ -166,7 +179,10 @@ Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double
     }
     // Re-orthonormalise the print-rounded rotation; skipping matrices that
     // already are orthonormal to machine precision keeps write -> read exact.
-    if (!IsRotation(R, 4 * std::numeric_limits<double>::epsilon())) R = ProjectToSO3(R);
+    if (read_options.orthonormalize_rotations &&
+        !IsRotation(R, 4 * std::numeric_limits<double>::epsilon())) {
+      R = ProjectToSO3(R);
+    }
     StampedPose pose;
     pose.timestamp = times.empty() ? static_cast<double>(i) : times[i];
     pose.T_w_c = SE3(R, t);
@@ -176,6 +192,10 @@ Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double
 }
 
 Trajectory ReadEurocTrajectory(const std::string& path) {
+  return ReadEurocTrajectory(path, TrajectoryReadOptions());
+}
+
+Trajectory ReadEurocTrajectory(const std::string& path, const TrajectoryReadOptions& read_options) {
   TextTableOptions options;
   options.separators = ", \t";
   options.min_columns = 8;
@@ -187,7 +207,10 @@ Trajectory ReadEurocTrajectory(const std::string& path) {
   trajectory.reserve(rows.size());
   for (size_t i = 0; i < rows.size(); ++i) {
     const std::vector<double>& v = rows[i].values;
-    if (i > 0) CheckIncreasing(path, rows[i].line, rows[i - 1].values[0], v[0]);
+    if (i > 0) {
+      CheckIncreasing(path, rows[i].line, rows[i - 1].values[0], v[0],
+                      read_options.allow_duplicate_timestamps);
+    }
     StampedPose pose;
     pose.timestamp = v[0] / 1e9;  // ns in the file
     pose.T_w_c = SE3(RotationFromQuaternion(path, rows[i].line, v[4], v[5], v[6], v[7]),
@@ -198,13 +221,18 @@ Trajectory ReadEurocTrajectory(const std::string& path) {
 }
 
 Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format) {
+  return ReadTrajectory(path, format, TrajectoryReadOptions());
+}
+
+Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format,
+                          const TrajectoryReadOptions& options) {
   switch (format) {
     case TrajectoryFormat::kTum:
-      return ReadTumTrajectory(path);
+      return ReadTumTrajectory(path, options);
     case TrajectoryFormat::kKitti:
-      return ReadKittiTrajectory(path);
+      return ReadKittiTrajectory(path, {}, options);
     case TrajectoryFormat::kEuroc:
-      return ReadEurocTrajectory(path);
+      return ReadEurocTrajectory(path, options);
   }
   throw std::invalid_argument("ReadTrajectory: unknown format");
 }
@@ -302,6 +330,8 @@ std::vector<std::pair<size_t, size_t>> AssociateByTimestamp(const Trajectory& re
       best = std::abs(longer[j - 1].timestamp - t) <= std::abs(longer[j].timestamp - t) ? j - 1
                                                                                           : j;
     }
+    // The first of repeated stamps, as numpy.argmin.
+    while (best > 0 && longer[best - 1].timestamp == longer[best].timestamp) --best;
     if (std::abs(longer[best].timestamp - t) <= max_difference) {
       pairs.emplace_back(estimate_longer ? i : best, estimate_longer ? best : i);
     }

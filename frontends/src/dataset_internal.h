@@ -22,10 +22,11 @@ struct ListedFile {
   std::string filename;  // relative to the list's folder (or as written)
 };
 
-// Reads every non-empty, non-'#' line; each must have exactly two fields
-// split at any of `separators` (blanks around them are trimmed). Throws
-// InputError(file, line, ...) otherwise; `columns` names the fields.
-std::vector<ListedFile> ReadFileList(const std::string& path, const std::string& separators,
+// Reads every non-empty, non-'#' line; each must have exactly two non-empty
+// fields, split at `separator` (' ': any run of blanks; otherwise that
+// character, blanks around it trimmed). Throws InputError(file, line, ...)
+// otherwise; `columns` names the fields for the message.
+std::vector<ListedFile> ReadFileList(const std::string& path, char separator,
                                      const std::string& columns);
 
 // Throws InputError when `path` is not an existing folder / regular file.

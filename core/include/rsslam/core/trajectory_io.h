@@ -26,12 +26,31 @@ const char* ToString(TrajectoryFormat format);
 // Throws std::invalid_argument listing the known names (tum, kitti, euroc).
 TrajectoryFormat TrajectoryFormatFromString(const std::string& name);
 
+struct TrajectoryReadOptions {
+  // KITTI: project each accepted, print-rounded rotation onto SO(3) (SVD).
+  // false keeps the matrices exactly as read, as evo does; `rsslam eval`
+  // reads that way because projecting moves evo's RPE values by ~1e-6
+  // (relative). Quaternions (TUM, EuRoC) are always normalised, as in evo.
+  bool orthonormalize_rotations = true;
+  // TUM / EuRoC: accept a timestamp equal to the previous one and keep both
+  // poses, as evo does (real files have them: TUM fr2/desk groundtruth.txt
+  // repeats 1311868229.5760, evo's V102.txt repeats four stamps). A stamp
+  // smaller than the previous one is always an error.
+  bool allow_duplicate_timestamps = false;
+};
+
 Trajectory ReadTumTrajectory(const std::string& path);
+Trajectory ReadTumTrajectory(const std::string& path, const TrajectoryReadOptions& options);
 // Timestamps: from `times` when given (one per pose, e.g. KITTI times.txt),
 // otherwise the frame index.
 Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double>& times = {});
+Trajectory ReadKittiTrajectory(const std::string& path, const std::vector<double>& times,
+                               const TrajectoryReadOptions& options);
 Trajectory ReadEurocTrajectory(const std::string& path);
+Trajectory ReadEurocTrajectory(const std::string& path, const TrajectoryReadOptions& options);
 Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format);
+Trajectory ReadTrajectory(const std::string& path, TrajectoryFormat format,
+                          const TrajectoryReadOptions& options);
 
 // KITTI times.txt: one timestamp (s) per line, strictly increasing.
 std::vector<double> ReadTimestamps(const std::string& path);
@@ -49,7 +68,7 @@ void WriteTrajectory(const std::string& path, const Trajectory& trajectory,
 // max_difference seconds, as evo's associate_trajectories: each pose of the
 // shorter trajectory is paired with the nearest pose of the longer one (so a
 // pose of the longer one can, rarely, appear twice). Pairs are sorted by
-// time. Both inputs must be sorted by time.
+// time. Both inputs must be sorted by time (repeated stamps allowed).
 std::vector<std::pair<size_t, size_t>> AssociateByTimestamp(const Trajectory& reference,
                                                             const Trajectory& estimate,
                                                             double max_difference);

@@ -1,0 +1,154 @@
+// FastSLAM 1.0 (Montemerlo, Thrun, Koller, Wegbreit, AAAI 2002) over a
+// pluggable proposal (proposal.h): per-particle landmark EKFs on a persistent
+// copy-on-write map, log-domain weights with a robust (gated and capped)
+// likelihood, adaptive resampling, data association by frontend track id.
+//
+// Step(frame):
+//  1. Proposal::Prepare(context), once.
+//  2. For every particle, in parallel, with its own counter-based RNG
+//     stream: sample a pose; for every feature, update the landmark with the
+//     feature's track (EKF, Joseph form) or create it (stereo / RGB-D: from
+//     the 3D point; mono: anchored inverse depth); accumulate the log
+//     likelihood; count the recently seen landmarks predicted in view but not
+//     observed, and delete those with a poor observation ratio.
+//  3. Normalise the weights (log-sum-exp), estimate (weighted mean, best
+//     particle, NEES), resample when ESS / N is below the threshold.
+// The output is bit-identical for any num_threads (the work of a particle
+// depends only on that particle and its stream).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "rsslam/core/frame_measurements.h"
+#include "rsslam/core/landmark_map.h"
+#include "rsslam/core/measurement_models.h"
+#include "rsslam/core/particle.h"
+#include "rsslam/core/proposal.h"
+#include "rsslam/core/resampling.h"
+#include "rsslam/core/step_summary.h"
+#include "rsslam/core/trajectory.h"
+
+namespace rsslam {
+
+// How a particle's weight is updated each frame.
+//  kLikelihood: w *= p(z | x, map)  (the RS-SLAM paper's choice: the
+//               RANSAC proposal is treated as the motion model).
+//  kImportance: w *= p(z | x, map) p(x | x_prev) / q(x)  (the correct
+//               importance weight, with the proposal's log_q).
+enum class Weighting { kLikelihood, kImportance };
+const char* ToString(Weighting weighting);
+Weighting WeightingFromString(const std::string& name);  // throws, listing the names
+
+struct FastSlamOptions {
+  int num_particles = 100;
+  int num_threads = 1;  // particle updates run on this many threads (>= 1)
+  uint64_t seed = 1;    // filter seed: all sampling and resampling draw from it
+  Weighting weighting = Weighting::kLikelihood;
+  ResamplingOptions resampling;  // systematic, when ESS / N < 0.5
+
+  // Robust likelihood: a measurement's squared Mahalanobis distance counts at
+  // most this much (chi-square 99.9% quantiles), and beyond it the landmark
+  // is not updated: one outlier costs a particle a bounded factor.
+  double gate_chi2_2dof = 13.82;  // mono (u, v)
+  double gate_chi2_3dof = 16.27;  // stereo (uL, uR, v), RGB-D (u, v, d)
+
+  // Deletion by observation ratio: a landmark predicted in view at least
+  // deletion_min_predicted times but observed in fewer than
+  // deletion_min_ratio of them is removed from that particle.
+  int deletion_min_predicted = 6;
+  double deletion_min_ratio = 0.3;
+  // Landmarks whose track was seen in the last active_window frames are the
+  // ones checked for "predicted in view but not observed" (checking all M
+  // would cost O(M) per particle and frame).
+  int active_window = 10;
+
+  // Monocular initialisation (Civera et al. 2008, sec. III-C): inverse depth
+  // rho0 +- sigma_rho (1/m), converted to XYZ when the linearity index falls
+  // below linearity_threshold (their 10%).
+  double inverse_depth_rho0 = 0.1;
+  double inverse_depth_sigma = 0.5;
+  double linearity_threshold = 0.1;
+
+  // Constant-velocity motion prior for the `importance` weighting (used when
+  // the proposal does not return its own log_prior): the deviation from the
+  // constant-velocity prediction, e = Log((T_prev Exp(v dt))^-1 T_w_c), is
+  // N(0, diag(s_t^2 I, s_r^2 I) dt^2), s the std of the velocity change
+  // between frames (m/s, rad/s); dt is floored at 1 ms.
+  double motion_sigma_translation = 1.0;
+  double motion_sigma_rotation = 0.5;
+
+  bool IsValid(std::string* error) const;
+};
+
+class FastSlam {
+ public:
+  // Throws std::invalid_argument when the options or the sensor are invalid
+  // or the proposal is null.
+  FastSlam(const FastSlamOptions& options, const SensorModel& sensor,
+           std::shared_ptr<Proposal> proposal);
+  ~FastSlam();
+  FastSlam(const FastSlam&) = delete;
+  FastSlam& operator=(const FastSlam&) = delete;
+
+  // Starting pose of every particle (default: identity), and optionally a
+  // prior map all particles share (copied in O(1)). Call before the first
+  // Step(); calling it later restarts the filter.
+  void Initialize(const SE3& T_w_c0, const LandmarkMap& prior_map = LandmarkMap());
+
+  // One frame. T_w_c_true, when given, is used only for the NEES and
+  // position error in the summary. The first frame defines the world:
+  // particles stay at the initial pose and only create landmarks.
+  StepSummary Step(const FrameMeasurements& frame,
+                   const std::optional<SE3>& T_w_c_true = std::nullopt);
+
+  // Loop closure hands in the old landmark a new track re-observes: from now
+  // on features of track_id map to landmark_id, and the landmark the new
+  // track created (id == track_id) is dropped from every particle.
+  void Reassociate(int64_t track_id, int64_t landmark_id);
+  // The landmark id a track's features update.
+  int64_t LandmarkIdOf(int64_t track_id) const;
+
+  const std::vector<Particle>& particles() const { return particles_; }
+  const FastSlamOptions& options() const { return options_; }
+  int best_particle() const { return best_; }
+  SE3 MeanPose() const;
+  SE3 BestPose() const { return particles_[best_].T_w_c; }
+  // The best particle's whole path, oldest first.
+  Trajectory BestTrajectory() const;
+  const LandmarkMap& BestMap() const { return particles_[best_].map; }
+  // Unique nodes and values over all particles' maps, and their bytes.
+  LandmarkMap::MemoryUsage MapMemory() const;
+
+ private:
+  struct ParticleResult;
+  class ThreadPool;
+  void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
+                      const std::vector<int64_t>& landmark_ids,
+                      const std::vector<int64_t>& unobserved_active, bool first,
+                      ParticleResult* result);
+
+  FastSlamOptions options_;
+  SensorModel sensor_;
+  std::shared_ptr<Proposal> proposal_;
+  std::unique_ptr<ThreadPool> pool_;
+  std::vector<Particle> particles_;
+  std::unordered_map<int64_t, int64_t> track_to_landmark_;  // loop-closure aliases
+  std::unordered_map<int64_t, int> last_seen_frame_;        // landmark id -> step last observed
+  std::optional<FrameMeasurements> previous_frame_;
+  SE3 T_w_c_initial_;
+  SE3 T_w_c_mean_;
+  int best_ = 0;
+  int step_ = 0;
+};
+
+// Writes the landmarks' world points (inverse-depth ones with rho > 0
+// included) as an ASCII PLY with x, y, z and the observation count. Throws
+// InputError when the file cannot be written.
+void WriteLandmarksPly(const LandmarkMap& map, const std::string& path);
+
+}  // namespace rsslam

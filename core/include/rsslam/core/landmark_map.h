@@ -1,0 +1,214 @@
+// Persistent (immutable, structurally shared) balanced search tree: the
+// landmark map of FastSLAM (Montemerlo et al., "FastSLAM", AAAI 2002, sec. 4:
+// the balanced binary tree that lets resampled particles share landmarks).
+//
+// An AVL tree with path copying: a map value is one root pointer, so copying a
+// particle's map at resampling is O(1); Insert / Update / Erase copy the
+// O(log M) nodes on one root-to-leaf path (plus rebalancing rotations) and
+// share everything else with the old version, which stays valid and
+// unchanged. Nodes are std::shared_ptr<const Node>, so a subtree lives as long
+// as any version refers to it. Values sit behind their own shared_ptr: a path
+// copy copies small nodes, not landmark payloads.
+//
+// A PersistentMap is safe to read from many threads at once; a single
+// PersistentMap object must not be written by two threads at once (different
+// objects sharing nodes may be, the nodes are immutable and the reference
+// counts atomic).
+#pragma once
+
+#include <algorithm>
+#include <cassert>
+#include <cstdlib>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <unordered_set>
+#include <utility>
+#include <vector>
+
+#include "rsslam/core/landmark.h"
+
+namespace rsslam {
+
+template <typename V>
+class PersistentMap {
+ public:
+  using Key = int64_t;
+  struct Node {
+    Key key;
+    int32_t height;  // leaves have height 1
+    std::shared_ptr<const V> value;
+    std::shared_ptr<const Node> left, right;
+  };
+  using NodePtr = std::shared_ptr<const Node>;
+
+  PersistentMap() = default;
+
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  int height() const { return Height(root_); }
+  const NodePtr& root() const { return root_; }
+
+  // Non-owning pointer to the value, valid while this version (or any version
+  // sharing the node) lives; nullptr when absent. O(log M).
+  const V* Find(Key key) const {
+    const Node* n = root_.get();
+    while (n) {
+      if (key < n->key) n = n->left.get();
+      else if (n->key < key) n = n->right.get();
+      else return n->value.get();
+    }
+    return nullptr;
+  }
+  bool Contains(Key key) const { return Find(key) != nullptr; }
+
+  // Inserts or replaces the value under key. O(log M) new nodes.
+  void Set(Key key, V value) { Set(key, std::make_shared<const V>(std::move(value))); }
+  void Set(Key key, std::shared_ptr<const V> value) {
+    bool inserted = false;
+    root_ = SetRec(root_, key, std::move(value), &inserted);
+    if (inserted) ++size_;
+  }
+  // Removes key; returns false when it was absent (then nothing is copied).
+  bool Erase(Key key) {
+    if (!Contains(key)) return false;
+    root_ = EraseRec(root_, key);
+    --size_;
+    return true;
+  }
+
+  // In-order traversal (ascending keys).
+  void ForEach(const std::function<void(Key, const V&)>& fn) const { ForEachRec(root_.get(), fn); }
+  std::vector<Key> Keys() const {
+    std::vector<Key> keys;
+    keys.reserve(size_);
+    ForEach([&](Key k, const V&) { keys.push_back(k); });
+    return keys;
+  }
+
+  // Checks the AVL and search-tree invariants and the stored heights (tests).
+  bool CheckInvariants() const {
+    size_t count = 0;
+    return CheckRec(root_.get(), nullptr, nullptr, &count) >= 0 && count == size_;
+  }
+
+  // Memory shared by a set of versions: every node and value reachable from
+  // any of them, each counted once.
+  struct MemoryUsage {
+    size_t unique_nodes = 0;
+    size_t unique_values = 0;
+    size_t bytes = 0;  // nodes and values with their shared_ptr control blocks
+  };
+  static MemoryUsage Memory(const std::vector<const PersistentMap*>& maps) {
+    std::unordered_set<const Node*> nodes;
+    std::unordered_set<const V*> values;
+    std::vector<const Node*> stack;
+    for (const PersistentMap* m : maps) {
+      if (m->root_) stack.push_back(m->root_.get());
+      while (!stack.empty()) {
+        const Node* n = stack.back();
+        stack.pop_back();
+        if (!nodes.insert(n).second) continue;  // subtree already counted
+        values.insert(n->value.get());
+        if (n->left) stack.push_back(n->left.get());
+        if (n->right) stack.push_back(n->right.get());
+      }
+    }
+    MemoryUsage usage;
+    usage.unique_nodes = nodes.size();
+    usage.unique_values = values.size();
+    usage.bytes = nodes.size() * kNodeBytes + values.size() * kValueBytes;
+    return usage;
+  }
+  // make_shared puts the control block (two counts and a vtable pointer) in
+  // the same allocation as the object.
+  static constexpr size_t kControlBlockBytes = 2 * sizeof(int) + sizeof(void*);
+  static constexpr size_t kNodeBytes = sizeof(Node) + kControlBlockBytes;
+  static constexpr size_t kValueBytes = sizeof(V) + kControlBlockBytes;
+
+ private:
+  static int Height(const NodePtr& n) { return n ? n->height : 0; }
+  static NodePtr Make(Key key, std::shared_ptr<const V> value, NodePtr left, NodePtr right) {
+    const int32_t h = 1 + std::max(Height(left), Height(right));
+    return std::make_shared<const Node>(Node{key, h, std::move(value), std::move(left), std::move(right)});
+  }
+  static NodePtr With(const Node& n, NodePtr left, NodePtr right) {
+    return Make(n.key, n.value, std::move(left), std::move(right));
+  }
+  // Rebuilds (key, value, l, r) as a balanced node; l and r are AVL trees
+  // whose heights differ by at most 2 (the AVL rebalancing cases).
+  static NodePtr Balance(Key key, const std::shared_ptr<const V>& value, NodePtr l, NodePtr r) {
+    const int hl = Height(l), hr = Height(r);
+    if (hl > hr + 1) {
+      if (Height(l->left) >= Height(l->right)) {  // single right rotation
+        return Make(l->key, l->value, l->left, Make(key, value, l->right, std::move(r)));
+      }
+      const Node& lr = *l->right;  // double rotation
+      return Make(lr.key, lr.value, Make(l->key, l->value, l->left, lr.left),
+                  Make(key, value, lr.right, std::move(r)));
+    }
+    if (hr > hl + 1) {
+      if (Height(r->right) >= Height(r->left)) {
+        return Make(r->key, r->value, Make(key, value, std::move(l), r->left), r->right);
+      }
+      const Node& rl = *r->left;
+      return Make(rl.key, rl.value, Make(key, value, std::move(l), rl.left),
+                  Make(r->key, r->value, rl.right, r->right));
+    }
+    return Make(key, value, std::move(l), std::move(r));
+  }
+  static NodePtr SetRec(const NodePtr& n, Key key, std::shared_ptr<const V> value, bool* inserted) {
+    if (!n) {
+      *inserted = true;
+      return Make(key, std::move(value), nullptr, nullptr);
+    }
+    if (key < n->key) return Balance(n->key, n->value, SetRec(n->left, key, std::move(value), inserted), n->right);
+    if (n->key < key) return Balance(n->key, n->value, n->left, SetRec(n->right, key, std::move(value), inserted));
+    return Make(key, std::move(value), n->left, n->right);  // replace: same shape
+  }
+  // Removes the minimum of a non-empty tree, returning it in *min.
+  static NodePtr EraseMin(const NodePtr& n, NodePtr* min) {
+    if (!n->left) {
+      *min = n;
+      return n->right;
+    }
+    return Balance(n->key, n->value, EraseMin(n->left, min), n->right);
+  }
+  static NodePtr EraseRec(const NodePtr& n, Key key) {
+    assert(n);
+    if (key < n->key) return Balance(n->key, n->value, EraseRec(n->left, key), n->right);
+    if (n->key < key) return Balance(n->key, n->value, n->left, EraseRec(n->right, key));
+    if (!n->left) return n->right;
+    if (!n->right) return n->left;
+    NodePtr min;
+    NodePtr right = EraseMin(n->right, &min);
+    return Balance(min->key, min->value, n->left, std::move(right));
+  }
+  static void ForEachRec(const Node* n, const std::function<void(Key, const V&)>& fn) {
+    while (n) {
+      ForEachRec(n->left.get(), fn);
+      fn(n->key, *n->value);
+      n = n->right.get();
+    }
+  }
+  // Height of the subtree, or -1 when an invariant fails.
+  static int CheckRec(const Node* n, const Key* lo, const Key* hi, size_t* count) {
+    if (!n) return 0;
+    if ((lo && !(*lo < n->key)) || (hi && !(n->key < *hi)) || !n->value) return -1;
+    ++*count;
+    const int hl = CheckRec(n->left.get(), lo, &n->key, count);
+    const int hr = CheckRec(n->right.get(), &n->key, hi, count);
+    if (hl < 0 || hr < 0 || std::abs(hl - hr) > 1) return -1;
+    const int h = 1 + std::max(hl, hr);
+    return h == n->height ? h : -1;
+  }
+
+  NodePtr root_;
+  size_t size_ = 0;
+};
+
+// The map of one particle: landmark id -> landmark EKF.
+using LandmarkMap = PersistentMap<Landmark>;
+
+}  // namespace rsslam

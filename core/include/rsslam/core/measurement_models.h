@@ -1,0 +1,69 @@
+// Measurement models of the landmark EKFs: the predicted measurement of a
+// landmark seen from a camera pose, with analytic Jacobians with respect to
+// the landmark state (3 numbers, landmark.h) and the camera pose.
+//
+//   monocular  z = (u, v)          pixel
+//   stereo     z = (uL, uR, v)     rectified pair (camera.h StereoRig)
+//   RGB-D      z = (u, v, d)       d the depth along the optical axis
+//
+// Pose Jacobians are with respect to the right perturbation of se3.h,
+// T_w_c * Exp(xi), xi = [rho; phi]. The camera-frame point is computed in
+// homogeneous form h_c = R_c_w (w p_w - w t_w_c), w = 1 for XYZ and w = rho for
+// inverse depth (Civera 2008, eq. 9), so a monocular inverse-depth landmark at
+// infinity (rho = 0) still projects.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "rsslam/core/camera.h"
+#include "rsslam/core/frame_measurements.h"
+#include "rsslam/core/landmark.h"
+#include "rsslam/core/se3.h"
+
+namespace rsslam {
+
+using Matrix36d = Eigen::Matrix<double, 3, 6>;
+
+struct SensorModel {
+  SensorKind kind = SensorKind::kStereo;
+  PinholeCamera camera;        // the (left) camera
+  double baseline = 0;         // m, stereo only
+  DepthNoiseModel depth_noise;  // RGB-D only
+  double min_depth = 0.1;      // m: nearer predictions are not "visible"
+  double max_depth = 1e3;      // m: farther ones neither (RGB-D: the sensor range)
+  double border_px = 0;        // px: a prediction this close to the edge is not visible
+
+  bool IsValid(std::string* error) const;
+  // Measurement dimension: 2 (mono) or 3.
+  int Dim() const { return kind == SensorKind::kMono ? 2 : 3; }
+  // z of a feature; false when the feature lacks this sensor's measurement
+  // (a stereo feature without u_right, an RGB-D feature without depth).
+  bool MeasurementOf(const Feature& feature, Eigen::Vector3d* z) const;
+  // Measurement noise covariance R for measurement z (RGB-D depth noise grows
+  // with the depth, camera.h DepthNoiseModel).
+  Eigen::Matrix3d Noise(const Eigen::Vector3d& z, double pixel_sigma) const;
+  // z of a point p_c in the camera frame (z > 0) and J = dz/dp_c (rows beyond
+  // Dim() are zero).
+  Eigen::Vector3d ProjectPoint(const Eigen::Vector3d& p_c, Eigen::Matrix3d* J = nullptr) const;
+};
+
+struct Prediction {
+  // The landmark is in front of the camera (and at positive depth, for the
+  // models that need the metric point).
+  bool valid = false;
+  // Also inside the image, within [min_depth, max_depth]: counted as
+  // "predicted visible" for the observation ratio.
+  bool visible = false;
+  Eigen::Vector3d z = Eigen::Vector3d::Zero();           // first Dim() entries used
+  Eigen::Matrix3d H_landmark = Eigen::Matrix3d::Zero();  // dz / d(landmark state)
+  Matrix36d H_pose = Matrix36d::Zero();                  // dz / d(xi), right perturbation
+  double depth = 0;                                      // m along the optical axis (0: unknown)
+};
+
+// Predicted measurement of `landmark` from T_w_c. H_pose is filled only when
+// want_pose_jacobian (the FastSLAM 1.0 update does not need it).
+Prediction Predict(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
+                   bool want_pose_jacobian = false);
+
+}  // namespace rsslam

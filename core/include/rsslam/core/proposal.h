@@ -1,0 +1,76 @@
+// The proposal distribution interface of FastSLAM (DESIGN.md "Main types";
+// STYLE.md rule 3: a strategy behind a small interface, so adding one never
+// edits the filter). Implementations live in proposals/ (issue 5) and in
+// tests/.
+//
+// Per frame, the filter calls Prepare() once (serially), then Sample() once
+// per particle, possibly from several threads at once: Sample() is const and
+// must not modify shared state. All randomness must come from the rng handed
+// in (counter-based, one stream per particle and step), so results do not
+// depend on thread scheduling.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "rsslam/core/frame_measurements.h"
+#include "rsslam/core/measurement_models.h"
+#include "rsslam/core/particle.h"
+#include "rsslam/core/rng.h"
+#include "rsslam/core/se3.h"
+
+namespace rsslam {
+
+struct ProposalContext {
+  const FrameMeasurements* frame = nullptr;           // this frame (non-owning, never null)
+  const FrameMeasurements* previous_frame = nullptr;  // the last frame stepped, never null
+  double dt = 0;                                      // s, frame->timestamp - previous
+  int step = 0;                                       // index of this Step() call
+  uint64_t seed = 0;  // the filter seed: CounterRng(seed, step, 0, RngStream::kProposalPrepare)
+  const SensorModel* sensor = nullptr;
+  // The particle with the highest weight after the previous step (before its
+  // resampling) and the weighted-mean pose then; non-owning.
+  const Particle* best_particle = nullptr;
+  SE3 T_w_c_mean_previous;
+};
+
+struct ParticleView {
+  int index = 0;
+  const Particle* particle = nullptr;  // the particle's state at the previous frame, non-owning
+};
+
+struct PoseSample {
+  SE3 T_w_c;
+  // log density of T_w_c under the proposal (w.r.t. the right-perturbation
+  // tangent measure at T_w_c); used by the `importance` weighting.
+  double log_q = 0;
+  // log of the motion prior p(T_w_c | previous pose, velocity) when the
+  // proposal knows it (e.g. it samples from the motion model); otherwise the
+  // filter evaluates its own constant-velocity prior.
+  std::optional<double> log_prior;
+  // The particle's new velocity; default: Log(T_prev^-1 T_w_c) / dt.
+  std::optional<Vector6d> velocity;
+};
+
+// Per-frame figures a proposal reports for the StepSummary.
+struct ProposalStats {
+  int num_hypotheses = 0;
+  double inlier_ratio = 0;  // of the best hypothesis; 0 when not applicable
+  // Why the frame was degenerate for this proposal ("" when it was not):
+  // the proposal's own name, e.g. "standstill", "too_few_matches".
+  std::string degeneracy;
+};
+
+class Proposal {
+ public:
+  virtual ~Proposal() = default;
+  virtual std::string name() const = 0;
+  // Once per frame, before any Sample(): expensive shared work (RANSAC).
+  virtual void Prepare(const ProposalContext& context) = 0;
+  // One pose for one particle.
+  virtual PoseSample Sample(const ParticleView& particle, CounterRng& rng) const = 0;
+  virtual ProposalStats stats() const { return {}; }
+};
+
+}  // namespace rsslam

@@ -1,0 +1,57 @@
+// What one FastSlam::Step() did (STYLE.md rule 5: returned by value; one row
+// of steps.csv).
+#pragma once
+
+#include <limits>
+
+#include "rsslam/core/se3.h"
+
+namespace rsslam {
+
+struct StepSummary {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+  int step = 0;           // index of the Step() call
+  int frame_index = 0;
+  double timestamp = 0;   // s
+  bool first_frame = false;  // the frame that defined the world: no sampling, no weighting
+  int num_particles = 0;
+  int num_features = 0;
+
+  // Weights: ESS of the normalised weights of this step, before resampling.
+  double ess = 0;
+  double ess_ratio = 0;  // ess / num_particles
+  bool resampled = false;
+
+  // Proposal.
+  int num_hypotheses = 0;
+  double inlier_ratio = 0;
+
+  // Landmarks of the best particle this step.
+  int best_particle = 0;
+  int landmarks = 0;     // in its map
+  int associated = 0;    // features matched to an existing landmark and accepted
+  int gated = 0;         // features matched but rejected by the gate (outliers)
+  int new_landmarks = 0;
+  int deleted_landmarks = 0;
+  double mean_landmarks = 0;  // over all particles
+
+  // Estimates, before resampling.
+  SE3 T_w_c_mean;  // weighted mean (AveragePoses)
+  SE3 T_w_c_best;  // the highest-weight particle
+
+  // Consistency, when the ground truth pose was given: NEES of the mean pose
+  // against the weighted particle covariance, e^T Sigma^-1 e with
+  // e = Log(T_mean^-1 T_true) (6 dof), and the position error.
+  bool has_ground_truth = false;
+  double nees = kNaN;
+  double position_error = kNaN;  // m
+
+  // Wall time, ms.
+  double prepare_ms = 0;    // Proposal::Prepare
+  double particles_ms = 0;  // sampling, landmark updates, weights (parallel)
+  double resample_ms = 0;
+  double total_ms = 0;
+};
+
+}  // namespace rsslam

@@ -1,0 +1,543 @@
+#include "rsslam/core/fastslam.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "rsslam/core/errors.h"
+
+namespace rsslam {
+
+// ---------------------------------------------------------------------------
+// Particle history.
+
+PoseHistory::~PoseHistory() {
+  // Unlink the chain iteratively: the default recursive destruction of a
+  // long unshared list would use one stack frame per pose.
+  std::shared_ptr<const PoseHistory> p = std::move(parent);
+  while (p && p.use_count() == 1) {
+    // Sole owner: nobody else can reach *p, and it was created non-const
+    // (ExtendHistory), so taking its parent is safe.
+    std::shared_ptr<const PoseHistory> next = std::move(const_cast<PoseHistory&>(*p).parent);
+    p = std::move(next);
+  }
+}
+
+std::shared_ptr<const PoseHistory> ExtendHistory(std::shared_ptr<const PoseHistory> parent,
+                                                 int frame_index, double timestamp,
+                                                 const SE3& T_w_c) {
+  return std::make_shared<PoseHistory>(frame_index, timestamp, T_w_c, std::move(parent));
+}
+
+Trajectory HistoryToTrajectory(const PoseHistory* newest) {
+  Trajectory out;
+  for (const PoseHistory* p = newest; p; p = p->parent.get()) out.push_back({p->timestamp, p->T_w_c});
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Names and options.
+
+const char* ToString(Weighting weighting) {
+  switch (weighting) {
+    case Weighting::kLikelihood: return "likelihood";
+    case Weighting::kImportance: return "importance";
+  }
+  return "?";
+}
+
+Weighting WeightingFromString(const std::string& name) {
+  for (Weighting w : {Weighting::kLikelihood, Weighting::kImportance})
+    if (name == ToString(w)) return w;
+  throw std::invalid_argument("unknown weighting '" + name + "' (known: likelihood, importance)");
+}
+
+bool FastSlamOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* msg) {
+    if (error) *error = msg;
+    return false;
+  };
+  if (num_particles < 1) return fail("num_particles must be at least 1");
+  if (num_threads < 1) return fail("num_threads must be at least 1");
+  if (!resampling.IsValid(error)) return false;
+  if (!(gate_chi2_2dof > 0) || !(gate_chi2_3dof > 0)) return fail("gates must be positive");
+  if (deletion_min_predicted < 1) return fail("deletion_min_predicted must be at least 1");
+  if (!(deletion_min_ratio >= 0 && deletion_min_ratio <= 1))
+    return fail("deletion_min_ratio must be in [0, 1]");
+  if (active_window < 0) return fail("active_window must be non-negative");
+  if (!(inverse_depth_rho0 > 0) || !(inverse_depth_sigma > 0))
+    return fail("inverse-depth prior rho0 and sigma must be positive");
+  if (!(linearity_threshold >= 0)) return fail("linearity_threshold must be non-negative");
+  if (!(motion_sigma_translation > 0) || !(motion_sigma_rotation > 0))
+    return fail("motion prior sigmas must be positive");
+  return true;
+}
+
+// ---------------------------------------------------------------------------
+// A fixed pool of std::threads running index ranges; the caller takes part.
+
+class FastSlam::ThreadPool {
+ public:
+  explicit ThreadPool(int num_threads) {
+    for (int t = 1; t < num_threads; ++t) workers_.emplace_back([this] { WorkerLoop(); });
+  }
+  ~ThreadPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (auto& w : workers_) w.join();
+  }
+
+  void ParallelFor(int count, const std::function<void(int)>& fn) {
+    if (workers_.empty() || count <= 1) {
+      for (int i = 0; i < count; ++i) fn(i);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      fn_ = &fn;
+      count_ = count;
+      next_.store(0);
+      active_ = static_cast<int>(workers_.size());
+      error_ = nullptr;
+      ++generation_;
+    }
+    wake_.notify_all();
+    RunItems();
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [this] { return active_ == 0; });
+    fn_ = nullptr;
+    if (error_) std::rethrow_exception(error_);
+  }
+
+ private:
+  void RunItems() {
+    for (int i = next_.fetch_add(1); i < count_; i = next_.fetch_add(1)) {
+      try {
+        (*fn_)(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!error_) error_ = std::current_exception();
+      }
+    }
+  }
+  void WorkerLoop() {
+    uint64_t seen = 0;
+    while (true) {
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+        if (stop_) return;
+        seen = generation_;
+      }
+      RunItems();
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --active_;
+      }
+      done_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(int)>* fn_ = nullptr;
+  int count_ = 0;
+  std::atomic<int> next_{0};
+  int active_ = 0;
+  uint64_t generation_ = 0;
+  bool stop_ = false;
+  std::exception_ptr error_;
+};
+
+// ---------------------------------------------------------------------------
+
+struct FastSlam::ParticleResult {
+  double log_likelihood = 0;
+  double log_prior = 0;
+  double log_q = 0;
+  int associated = 0;
+  int gated = 0;
+  int created = 0;
+  int deleted = 0;
+};
+
+namespace {
+
+double Ms(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// log N(e; 0, diag(s^2)) for a 6-vector with per-axis std s.
+double LogGaussianDiag(const Vector6d& e, const Vector6d& s) {
+  double l = 0;
+  for (int k = 0; k < 6; ++k) l += -0.5 * (e[k] * e[k]) / (s[k] * s[k]) - std::log(s[k]);
+  return l - 3.0 * std::log(2.0 * M_PI);
+}
+
+}  // namespace
+
+FastSlam::FastSlam(const FastSlamOptions& options, const SensorModel& sensor,
+                   std::shared_ptr<Proposal> proposal)
+    : options_(options), sensor_(sensor), proposal_(std::move(proposal)) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument("FastSlamOptions: " + error);
+  if (!sensor_.IsValid(&error)) throw std::invalid_argument("SensorModel: " + error);
+  if (!proposal_) throw std::invalid_argument("FastSlam needs a proposal");
+  pool_ = std::make_unique<ThreadPool>(options_.num_threads);
+  Initialize(SE3());
+}
+
+FastSlam::~FastSlam() = default;
+
+void FastSlam::Initialize(const SE3& T_w_c0, const LandmarkMap& prior_map) {
+  T_w_c_initial_ = T_w_c0;
+  T_w_c_mean_ = T_w_c0;
+  particles_.assign(options_.num_particles, Particle());
+  const double uniform = -std::log(static_cast<double>(options_.num_particles));
+  for (Particle& p : particles_) {
+    p.T_w_c = T_w_c0;
+    p.log_weight = uniform;
+    p.map = prior_map;
+  }
+  track_to_landmark_.clear();
+  last_seen_frame_.clear();
+  previous_frame_.reset();
+  best_ = 0;
+  step_ = 0;
+}
+
+int64_t FastSlam::LandmarkIdOf(int64_t track_id) const {
+  const auto it = track_to_landmark_.find(track_id);
+  return it == track_to_landmark_.end() ? track_id : it->second;
+}
+
+void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
+  const int64_t previous = LandmarkIdOf(track_id);
+  track_to_landmark_[track_id] = landmark_id;
+  if (previous != landmark_id) {
+    for (Particle& p : particles_) p.map.Erase(previous);
+    last_seen_frame_.erase(previous);
+  }
+}
+
+void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
+                              const std::vector<int64_t>& landmark_ids,
+                              const std::vector<int64_t>& unobserved_active, bool first,
+                              ParticleResult* result) {
+  Particle& particle = particles_[i];
+  const SE3 T_prev = particle.T_w_c;
+  SE3 T_w_c = T_prev;
+  if (!first) {
+    CounterRng rng(options_.seed, static_cast<uint64_t>(step_), static_cast<uint64_t>(i),
+                   RngStream::kProposal);
+    const PoseSample sample = proposal_->Sample(ParticleView{i, &particle}, rng);
+    T_w_c = sample.T_w_c;
+    T_w_c.Normalize();
+    const double dt = context.dt;
+    // Constant-velocity prior: e = Log((T_prev Exp(v dt))^-1 T), e ~ N(0, (s dt)^2).
+    if (sample.log_prior) {
+      result->log_prior = *sample.log_prior;
+    } else {
+      const double scale = std::max(dt, 1e-3);
+      Vector6d s;
+      s << Eigen::Vector3d::Constant(options_.motion_sigma_translation * scale),
+          Eigen::Vector3d::Constant(options_.motion_sigma_rotation * scale);
+      const Vector6d e = ((T_prev * SE3::Exp(particle.velocity * dt)).Inverse() * T_w_c).Log();
+      result->log_prior = LogGaussianDiag(e, s);
+    }
+    result->log_q = sample.log_q;
+    if (sample.velocity) particle.velocity = *sample.velocity;
+    else if (dt > 0) particle.velocity = (T_prev.Inverse() * T_w_c).Log() / dt;
+    particle.T_w_c = T_w_c;
+  }
+  particle.history = ExtendHistory(particle.history, frame.frame_index, frame.timestamp, T_w_c);
+
+  const int dim = sensor_.Dim();
+  const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
+  LandmarkMap& map = particle.map;
+  auto maybe_delete = [&](int64_t id, const Landmark& l) {
+    if (l.num_predicted >= options_.deletion_min_predicted &&
+        l.num_observed < options_.deletion_min_ratio * l.num_predicted) {
+      map.Erase(id);
+      ++result->deleted;
+      return true;
+    }
+    return false;
+  };
+
+  for (size_t k = 0; k < frame.features.size(); ++k) {
+    const Feature& f = frame.features[k];
+    Eigen::Vector3d z;
+    if (!sensor_.MeasurementOf(f, &z)) continue;
+    const int64_t id = landmark_ids[k];
+    const Landmark* existing = map.Find(id);
+    if (!existing) {
+      Landmark l;
+      if (sensor_.kind == SensorKind::kMono) {
+        const PinholeCamera& c = sensor_.camera;
+        l = MakeInverseDepthLandmark(T_w_c, f.uv, c.fx, c.fy, c.cx, c.cy, frame.pixel_sigma,
+                                     options_.inverse_depth_rho0, options_.inverse_depth_sigma);
+      } else {
+        Eigen::Vector3d p_c;
+        Eigen::Matrix3d cov = f.cov_p_c;
+        if (f.p_c && cov.allFinite() && cov.trace() > 0) {
+          p_c = *f.p_c;
+        } else {
+          // Triangulate / back-project the measurement and propagate its noise.
+          Eigen::Matrix3d J;
+          if (sensor_.kind == SensorKind::kStereo) {
+            if (!(z.x() - z.y() > 0)) continue;
+            StereoRig rig{sensor_.camera, sensor_.baseline};
+            p_c = rig.Triangulate(z, &J);
+          } else {
+            if (!(z.z() > 0)) continue;
+            p_c = sensor_.camera.Backproject(z.head<2>(), z.z(), &J);
+          }
+          cov = J * sensor_.Noise(z, frame.pixel_sigma) * J.transpose();
+        }
+        if (!(p_c.z() > 0)) continue;
+        l = MakeXyzLandmark(T_w_c, p_c, cov);
+      }
+      l.first_frame = frame.frame_index;
+      l.last_observed_frame = frame.frame_index;
+      l.num_observed = 1;
+      l.num_predicted = 1;
+      map.Set(id, std::move(l));
+      ++result->created;
+      continue;
+    }
+    const Prediction pred = Predict(sensor_, *existing, T_w_c);
+    Landmark l = *existing;
+    ++l.num_predicted;  // it is in view: the frontend saw it
+    if (!pred.valid) {
+      ++result->gated;
+      if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+      continue;
+    }
+    const EkfUpdateResult upd =
+        UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, sensor_.Noise(z, frame.pixel_sigma), gate);
+    if (!upd.valid) {
+      // S not positive definite: no information from this measurement.
+      ++result->gated;
+      map.Set(id, std::move(l));
+      continue;
+    }
+    // Robust likelihood: the distance counts at most `gate`.
+    result->log_likelihood += -0.5 * (std::min(upd.mahalanobis2, gate) + upd.log_det_2pi_S);
+    if (upd.updated) {
+      ++result->associated;
+      ++l.num_observed;
+      l.last_observed_frame = frame.frame_index;
+      if (l.kind == LandmarkKind::kInverseDepth &&
+          LinearityIndex(l, T_w_c.translation()) < options_.linearity_threshold)
+        ConvertToXyz(&l);
+    } else {
+      ++result->gated;
+    }
+    if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+  }
+
+  // Recently seen landmarks not observed this frame: predicted in view?
+  for (int64_t id : unobserved_active) {
+    const Landmark* existing = map.Find(id);
+    if (!existing) continue;
+    const Prediction pred = Predict(sensor_, *existing, T_w_c);
+    if (!pred.visible) continue;
+    Landmark l = *existing;
+    ++l.num_predicted;
+    if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+  }
+}
+
+StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = static_cast<int>(particles_.size());
+  const bool first = !previous_frame_.has_value();
+  StepSummary summary;
+  summary.step = step_;
+  summary.frame_index = frame.frame_index;
+  summary.timestamp = frame.timestamp;
+  summary.first_frame = first;
+  summary.num_particles = n;
+  summary.num_features = static_cast<int>(frame.features.size());
+
+  // Association by track id (with loop-closure aliases), once for all particles.
+  std::vector<int64_t> landmark_ids(frame.features.size());
+  for (size_t k = 0; k < frame.features.size(); ++k)
+    landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
+  std::vector<int64_t> unobserved_active;
+  {
+    std::vector<int64_t> observed = landmark_ids;
+    std::sort(observed.begin(), observed.end());
+    for (auto it = last_seen_frame_.begin(); it != last_seen_frame_.end();) {
+      if (step_ - it->second > options_.active_window) {
+        it = last_seen_frame_.erase(it);
+        continue;
+      }
+      if (!std::binary_search(observed.begin(), observed.end(), it->first))
+        unobserved_active.push_back(it->first);
+      ++it;
+    }
+    // Hash-map order is not part of the contract: sort for reproducibility.
+    std::sort(unobserved_active.begin(), unobserved_active.end());
+    for (int64_t id : landmark_ids) last_seen_frame_[id] = step_;
+  }
+
+  ProposalContext context;
+  const Particle best_snapshot = particles_[best_];  // two pointer copies; read by Sample()
+  if (!first) {
+    context.frame = &frame;
+    context.previous_frame = &*previous_frame_;
+    context.dt = frame.timestamp - previous_frame_->timestamp;
+    context.step = step_;
+    context.seed = options_.seed;
+    context.sensor = &sensor_;
+    context.best_particle = &best_snapshot;
+    context.T_w_c_mean_previous = T_w_c_mean_;
+    proposal_->Prepare(context);
+    const ProposalStats stats = proposal_->stats();
+    summary.num_hypotheses = stats.num_hypotheses;
+    summary.inlier_ratio = stats.inlier_ratio;
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+
+  std::vector<ParticleResult> results(n);
+  if (first) {
+    // All particles sit at the same pose and initialisation is deterministic:
+    // build the first map once and share it.
+    UpdateParticle(0, context, frame, landmark_ids, unobserved_active, first, &results[0]);
+    for (int i = 1; i < n; ++i) {
+      particles_[i].map = particles_[0].map;
+      particles_[i].history = particles_[0].history;
+      results[i] = results[0];
+    }
+  } else {
+    pool_->ParallelFor(n, [&](int i) {
+      UpdateParticle(i, context, frame, landmark_ids, unobserved_active, first, &results[i]);
+    });
+  }
+  const auto t2 = std::chrono::steady_clock::now();
+
+  // Weights.
+  std::vector<double> log_w(n);
+  for (int i = 0; i < n; ++i) {
+    double delta = 0;
+    if (!first) {
+      delta = results[i].log_likelihood;
+      if (options_.weighting == Weighting::kImportance)
+        delta += results[i].log_prior - results[i].log_q;
+    }
+    log_w[i] = particles_[i].log_weight + delta;
+  }
+  NormalizeLogWeights(&log_w);
+  std::vector<double> w(n);
+  for (int i = 0; i < n; ++i) {
+    particles_[i].log_weight = log_w[i];
+    w[i] = std::exp(log_w[i]);
+  }
+  summary.ess = EffectiveSampleSize(w);
+  summary.ess_ratio = summary.ess / n;
+  best_ = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
+
+  // Estimates before resampling.
+  std::vector<SE3> poses(n);
+  double landmark_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    poses[i] = particles_[i].T_w_c;
+    landmark_sum += static_cast<double>(particles_[i].map.size());
+  }
+  T_w_c_mean_ = AveragePoses(poses, w);
+  summary.T_w_c_mean = T_w_c_mean_;
+  summary.T_w_c_best = particles_[best_].T_w_c;
+  summary.best_particle = best_;
+  summary.landmarks = static_cast<int>(particles_[best_].map.size());
+  summary.mean_landmarks = landmark_sum / n;
+  summary.associated = results[best_].associated;
+  summary.gated = results[best_].gated;
+  summary.new_landmarks = results[best_].created;
+  summary.deleted_landmarks = results[best_].deleted;
+  if (T_w_c_true) {
+    summary.has_ground_truth = true;
+    const SE3 mean_inv = T_w_c_mean_.Inverse();
+    const Vector6d e = (mean_inv * *T_w_c_true).Log();
+    Matrix6d cov = Matrix6d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Vector6d d = (mean_inv * poses[i]).Log();
+      cov += w[i] * d * d.transpose();
+    }
+    Eigen::LLT<Matrix6d> llt(cov);
+    if (llt.info() == Eigen::Success) summary.nees = e.dot(llt.solve(e));
+    summary.position_error = (T_w_c_true->translation() - T_w_c_mean_.translation()).norm();
+  }
+
+  // Adaptive resampling; copying a particle copies its map and history roots.
+  if (!first && summary.ess_ratio < options_.resampling.ess_threshold) {
+    CounterRng rng(options_.seed, static_cast<uint64_t>(step_), 0, RngStream::kResampling);
+    const std::vector<int> ancestors = Resample(options_.resampling.scheme, w, n, &rng);
+    std::vector<Particle> next(n);
+    const double uniform = -std::log(static_cast<double>(n));
+    for (int i = 0; i < n; ++i) {
+      next[i] = particles_[ancestors[i]];
+      next[i].log_weight = uniform;
+    }
+    // The best particle's first copy keeps being "best" for the estimates.
+    best_ = static_cast<int>(std::lower_bound(ancestors.begin(), ancestors.end(), best_) - ancestors.begin());
+    particles_ = std::move(next);
+    summary.resampled = true;
+  }
+  const auto t3 = std::chrono::steady_clock::now();
+
+  previous_frame_ = frame;
+  ++step_;
+  summary.prepare_ms = Ms(t0, t1);
+  summary.particles_ms = Ms(t1, t2);
+  summary.resample_ms = Ms(t2, t3);
+  summary.total_ms = Ms(t0, t3);
+  return summary;
+}
+
+SE3 FastSlam::MeanPose() const { return T_w_c_mean_; }
+
+Trajectory FastSlam::BestTrajectory() const {
+  return HistoryToTrajectory(particles_[best_].history.get());
+}
+
+LandmarkMap::MemoryUsage FastSlam::MapMemory() const {
+  std::vector<const LandmarkMap*> maps;
+  maps.reserve(particles_.size());
+  for (const Particle& p : particles_) maps.push_back(&p.map);
+  return LandmarkMap::Memory(maps);
+}
+
+void WriteLandmarksPly(const LandmarkMap& map, const std::string& path) {
+  std::vector<std::pair<Eigen::Vector3d, int>> points;
+  map.ForEach([&](int64_t, const Landmark& l) {
+    if (l.kind == LandmarkKind::kInverseDepth && !(l.x[2] > 0)) return;
+    points.emplace_back(l.PointWorld(), l.num_observed);
+  });
+  std::ofstream out(path);
+  if (!out) throw InputError(path, 0, "cannot open the PLY file for writing");
+  out << "ply\nformat ascii 1.0\nelement vertex " << points.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty int num_observed\n"
+         "end_header\n";
+  out.precision(9);
+  for (const auto& [p, count] : points) out << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << count << '\n';
+  out.flush();
+  if (!out) throw InputError(path, 0, "failed while writing the PLY file");
+}
+
+}  // namespace rsslam

@@ -1,0 +1,176 @@
+#include "rsslam/core/landmark.h"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <limits>
+
+namespace rsslam {
+
+const char* ToString(LandmarkKind kind) {
+  switch (kind) {
+    case LandmarkKind::kXyz: return "xyz";
+    case LandmarkKind::kInverseDepth: return "inverse_depth";
+  }
+  return "?";
+}
+
+Eigen::Vector3d RayFromAngles(double theta, double phi) {
+  return {std::cos(phi) * std::sin(theta), -std::sin(phi), std::cos(phi) * std::cos(theta)};
+}
+
+Eigen::Vector2d AnglesFromRay(const Eigen::Vector3d& m) {
+  return {std::atan2(m.x(), m.z()), std::atan2(-m.y(), std::hypot(m.x(), m.z()))};
+}
+
+Eigen::Vector3d Landmark::PointWorld() const {
+  if (kind == LandmarkKind::kXyz) return x;
+  return anchor_w + RayFromAngles(x[0], x[1]) / x[2];
+}
+
+Eigen::Vector3d Landmark::HomogeneousInCamera(const SE3& T_w_c, double* w) const {
+  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
+  if (kind == LandmarkKind::kXyz) {
+    *w = 1.0;
+    return R_c_w * (x - T_w_c.translation());
+  }
+  *w = x[2];
+  return R_c_w * (x[2] * (anchor_w - T_w_c.translation()) + RayFromAngles(x[0], x[1]));
+}
+
+Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
+                         const Eigen::Matrix3d& cov_p_c) {
+  Landmark l;
+  l.kind = LandmarkKind::kXyz;
+  l.x = T_w_c * p_c;
+  const Eigen::Matrix3d& R = T_w_c.rotation();
+  l.P = R * cov_p_c * R.transpose();
+  l.P = 0.5 * (l.P + l.P.transpose()).eval();
+  return l;
+}
+
+Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, double fx,
+                                  double fy, double cx, double cy, double pixel_sigma,
+                                  double rho0, double sigma_rho) {
+  Landmark l;
+  l.kind = LandmarkKind::kInverseDepth;
+  l.anchor_w = T_w_c.translation();
+  const Eigen::Vector3d m_c((uv.x() - cx) / fx, (uv.y() - cy) / fy, 1.0);
+  const Eigen::Vector3d m = T_w_c.rotation() * m_c;
+  const Eigen::Vector2d angles = AnglesFromRay(m);
+  l.x << angles[0], angles[1], rho0;
+  // d(theta, phi)/d(m_w) from theta = atan2(mx, mz), phi = atan2(-my, |(mx, mz)|).
+  const double r2 = m.x() * m.x() + m.z() * m.z(), r = std::sqrt(r2), n2 = m.squaredNorm();
+  Eigen::Matrix<double, 2, 3> J_ang;
+  J_ang << m.z() / r2, 0, -m.x() / r2,
+           m.y() * m.x() / (r * n2), -r / n2, m.y() * m.z() / (r * n2);
+  // d(m_w)/d(uv) = R diag(1/fx, 1/fy, 0)[:, :2].
+  Eigen::Matrix<double, 3, 2> J_m;
+  J_m.col(0) = T_w_c.rotation().col(0) / fx;
+  J_m.col(1) = T_w_c.rotation().col(1) / fy;
+  const Eigen::Matrix2d J = J_ang * J_m;
+  l.P.setZero();
+  l.P.topLeftCorner<2, 2>() = pixel_sigma * pixel_sigma * J * J.transpose();
+  l.P(2, 2) = sigma_rho * sigma_rho;
+  return l;
+}
+
+double LinearityIndex(const Landmark& l, const Eigen::Vector3d& camera_centre_w) {
+  if (l.kind == LandmarkKind::kXyz) return 0.0;
+  const double rho = l.x[2];
+  if (!(rho > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d p = l.PointWorld();
+  const Eigen::Vector3d h = p - camera_centre_w;
+  const double d1 = h.norm();
+  if (!(d1 > 0)) return std::numeric_limits<double>::infinity();
+  const double sigma_d = std::sqrt(l.P(2, 2)) / (rho * rho);
+  const Eigen::Vector3d m = RayFromAngles(l.x[0], l.x[1]);
+  const double cos_alpha = m.dot(h) / d1;
+  return 4.0 * sigma_d / d1 * std::abs(cos_alpha);
+}
+
+bool ConvertToXyz(Landmark* l) {
+  if (l->kind == LandmarkKind::kXyz) return true;
+  const double theta = l->x[0], phi = l->x[1], rho = l->x[2];
+  if (!(rho > 0)) return false;
+  const Eigen::Vector3d m = RayFromAngles(theta, phi);
+  Eigen::Matrix3d J;
+  J.col(0) = Eigen::Vector3d(std::cos(phi) * std::cos(theta), 0, -std::cos(phi) * std::sin(theta)) / rho;
+  J.col(1) = Eigen::Vector3d(-std::sin(phi) * std::sin(theta), -std::cos(phi),
+                             -std::sin(phi) * std::cos(theta)) / rho;
+  J.col(2) = -m / (rho * rho);
+  const Eigen::Vector3d p = l->anchor_w + m / rho;
+  Eigen::Matrix3d P = J * l->P * J.transpose();
+  l->P = 0.5 * (P + P.transpose());
+  l->x = p;
+  l->kind = LandmarkKind::kXyz;
+  l->anchor_w.setZero();
+  return true;
+}
+
+namespace {
+
+template <int D>
+EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
+                            const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H3,
+                            const Eigen::Matrix3d& R3) {
+  using MatD = Eigen::Matrix<double, D, D>;
+  using VecD = Eigen::Matrix<double, D, 1>;
+  const Eigen::Matrix<double, D, 3> H = H3.topRows<D>();
+  const MatD R = R3.topLeftCorner<D, D>();
+  const VecD nu = z.head<D>() - z_hat.head<D>();
+  const Eigen::Matrix<double, 3, D> PHt = l->P * H.transpose();
+  MatD S = H * PHt + R;
+  S = 0.5 * (S + S.transpose()).eval();
+  EkfUpdateResult result;
+  result.innovation.head<D>() = nu;
+  result.S.topLeftCorner<D, D>() = S;
+  Eigen::LLT<MatD> llt(S);
+  if (llt.info() != Eigen::Success) return result;
+  result.valid = true;
+  const VecD Sinv_nu = llt.solve(nu);
+  result.mahalanobis2 = nu.dot(Sinv_nu);
+  const MatD L = llt.matrixL();
+  double log_det = 0;
+  for (int i = 0; i < D; ++i) log_det += 2.0 * std::log(L(i, i));
+  result.log_det_2pi_S = log_det + D * std::log(2.0 * M_PI);
+  if (!(result.mahalanobis2 <= gate)) return result;
+  const Eigen::Matrix<double, 3, D> K = llt.solve(PHt.transpose()).transpose();
+  l->x += K * nu;
+  const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
+  Eigen::Matrix3d P = IKH * l->P * IKH.transpose() + K * R * K.transpose();
+  l->P = 0.5 * (P + P.transpose());
+  result.updated = true;
+  return result;
+}
+
+EkfUpdateResult Dispatch(Landmark* l, double gate, int dim, const Eigen::Vector3d& z,
+                         const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
+                         const Eigen::Matrix3d& R) {
+  if (dim == 2) return UpdateFixed<2>(l, gate, z, z_hat, H, R);
+  return UpdateFixed<3>(l, gate, z, z_hat, H, R);
+}
+
+}  // namespace
+
+EkfUpdateResult Innovation(const Landmark& landmark, int dim, const Eigen::Vector3d& z,
+                           const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
+                           const Eigen::Matrix3d& R) {
+  Landmark copy = landmark;
+  return Dispatch(&copy, -1.0, dim, z, z_hat, H, R);
+}
+
+EkfUpdateResult UpdateLandmark(Landmark* landmark, int dim, const Eigen::Vector3d& z,
+                               const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
+                               const Eigen::Matrix3d& R, double gate) {
+  return Dispatch(landmark, gate, dim, z, z_hat, H, R);
+}
+
+bool IsSymmetricPositiveDefinite(const Eigen::Matrix3d& P, double tol) {
+  if (!P.allFinite()) return false;
+  const double scale = std::max(P.cwiseAbs().maxCoeff(), 1e-300);
+  if ((P - P.transpose()).cwiseAbs().maxCoeff() > tol * scale) return false;
+  Eigen::LLT<Eigen::Matrix3d> llt(P);
+  return llt.info() == Eigen::Success;
+}
+
+}  // namespace rsslam

@@ -1,0 +1,140 @@
+#include "rsslam/core/measurement_models.h"
+
+#include <cmath>
+
+namespace rsslam {
+
+bool SensorModel::IsValid(std::string* error) const {
+  auto fail = [&](const char* msg) {
+    if (error) *error = msg;
+    return false;
+  };
+  if (!camera.IsValid(error)) return false;
+  if (kind == SensorKind::kStereo && !(baseline > 0 && std::isfinite(baseline)))
+    return fail("stereo sensor needs a positive baseline");
+  if (kind == SensorKind::kRgbd && (depth_noise.sigma_0 < 0 || depth_noise.k_quadratic < 0))
+    return fail("RGB-D depth noise coefficients must be non-negative");
+  if (kind == SensorKind::kRgbd && !(depth_noise.sigma_0 > 0 || depth_noise.k_quadratic > 0))
+    return fail("RGB-D depth noise must not be zero");
+  if (!(min_depth >= 0 && max_depth > min_depth))
+    return fail("sensor depth range must satisfy 0 <= min_depth < max_depth");
+  if (!(border_px >= 0)) return fail("border_px must be non-negative");
+  return true;
+}
+
+bool SensorModel::MeasurementOf(const Feature& f, Eigen::Vector3d* z) const {
+  switch (kind) {
+    case SensorKind::kMono:
+      *z << f.uv.x(), f.uv.y(), 0.0;
+      return true;
+    case SensorKind::kStereo:
+      if (!f.HasStereo()) return false;
+      *z << f.uv.x(), f.u_right, f.uv.y();
+      return true;
+    case SensorKind::kRgbd:
+      if (!f.HasDepth()) return false;
+      *z << f.uv.x(), f.uv.y(), f.depth;
+      return true;
+  }
+  return false;
+}
+
+Eigen::Matrix3d SensorModel::Noise(const Eigen::Vector3d& z, double pixel_sigma) const {
+  const double s2 = pixel_sigma * pixel_sigma;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+  switch (kind) {
+    case SensorKind::kMono:
+      R(0, 0) = R(1, 1) = s2;
+      break;
+    case SensorKind::kStereo:
+      R.diagonal().setConstant(s2);
+      break;
+    case SensorKind::kRgbd: {
+      const double sd = depth_noise.Sigma(z.z());
+      R.diagonal() << s2, s2, sd * sd;
+      break;
+    }
+  }
+  return R;
+}
+
+Eigen::Vector3d SensorModel::ProjectPoint(const Eigen::Vector3d& p_c, Eigen::Matrix3d* J) const {
+  switch (kind) {
+    case SensorKind::kMono: {
+      Eigen::Matrix<double, 2, 3> J2;
+      const Eigen::Vector2d uv = camera.Project(p_c, J ? &J2 : nullptr);
+      if (J) {
+        J->topRows<2>() = J2;
+        J->row(2).setZero();
+      }
+      return {uv.x(), uv.y(), 0.0};
+    }
+    case SensorKind::kStereo: {
+      StereoRig rig;
+      rig.left = camera;
+      rig.baseline = baseline;
+      return rig.Project(p_c, J);
+    }
+    case SensorKind::kRgbd: {
+      RgbdCamera rgbd;
+      rgbd.intrinsics = camera;
+      return rgbd.Project(p_c, J);
+    }
+  }
+  return Eigen::Vector3d::Zero();
+}
+
+Prediction Predict(const SensorModel& sensor, const Landmark& l, const SE3& T_w_c,
+                   bool want_pose_jacobian) {
+  Prediction pred;
+  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
+  double w = 1.0;
+  const Eigen::Vector3d h = l.HomogeneousInCamera(T_w_c, &w);
+  if (!(h.z() > 0)) return pred;
+  // dh / d(landmark state).
+  Eigen::Matrix3d dh_dx;
+  if (l.kind == LandmarkKind::kXyz) {
+    dh_dx = R_c_w;
+  } else {
+    const double theta = l.x[0], phi = l.x[1];
+    const Eigen::Vector3d dm_dtheta(std::cos(phi) * std::cos(theta), 0, -std::cos(phi) * std::sin(theta));
+    const Eigen::Vector3d dm_dphi(-std::sin(phi) * std::sin(theta), -std::cos(phi),
+                                  -std::sin(phi) * std::cos(theta));
+    dh_dx.col(0) = R_c_w * dm_dtheta;
+    dh_dx.col(1) = R_c_w * dm_dphi;
+    dh_dx.col(2) = R_c_w * (l.anchor_w - T_w_c.translation());
+  }
+  // dh / dxi for T_w_c Exp(xi): h' = Exp(-phi)(h - w rho) to first order.
+  Matrix36d dh_dxi;
+  if (want_pose_jacobian) {
+    dh_dxi.leftCols<3>() = -w * Eigen::Matrix3d::Identity();
+    dh_dxi.rightCols<3>() = Hat(h);
+  }
+  Eigen::Matrix3d J;
+  if (sensor.kind == SensorKind::kMono) {
+    // The pixel is invariant to the scale of h: project it directly.
+    pred.z = sensor.ProjectPoint(h, &J);
+    pred.H_landmark = J * dh_dx;
+    if (want_pose_jacobian) pred.H_pose = J * dh_dxi;
+    pred.depth = w > 0 ? h.z() / w : 0.0;
+  } else {
+    if (!(w > 0)) return pred;
+    const Eigen::Vector3d p_c = h / w;
+    pred.z = sensor.ProjectPoint(p_c, &J);
+    Eigen::Matrix3d dp_dx = dh_dx / w;
+    if (l.kind == LandmarkKind::kInverseDepth) dp_dx.col(2) -= h / (w * w);
+    pred.H_landmark = J * dp_dx;
+    if (want_pose_jacobian) pred.H_pose = J * (dh_dxi / w);
+    pred.depth = p_c.z();
+  }
+  pred.valid = true;
+  const bool depth_ok = pred.depth == 0 ? sensor.kind == SensorKind::kMono
+                                        : (pred.depth >= sensor.min_depth && pred.depth <= sensor.max_depth);
+  pred.visible = depth_ok && sensor.camera.InImage(Eigen::Vector2d(pred.z.x(), sensor.kind == SensorKind::kStereo
+                                                                                   ? pred.z.z()
+                                                                                   : pred.z.y()),
+                                                   sensor.border_px);
+  return pred;
+}
+
+}  // namespace rsslam

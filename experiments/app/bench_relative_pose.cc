@@ -1,0 +1,372 @@
+// `rsslam bench relative_pose`: our 5-point hypothesis engine against OpenCV's
+// findEssentialMat + recoverPose and OpenGV's own Stewenius RANSAC, on the same
+// feature matches: consecutive KITTI frames (sequences 01 and 06, 50 pairs
+// each, 2000 ORB, ratio test 0.8) and the wide-baseline ScanNet pairs (ORB
+// and SIFT). Errors against the ground-truth relative poses; a failure is a
+// rotation or translation-direction error over 10 degrees (or no estimate).
+// Data: $RSSLAM_SHARED_DATA, else ../shared/data from the working folder.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opengv/relative_pose/CentralRelativeAdapter.hpp>
+#include <opengv/sac/Ransac.hpp>
+#include <opengv/sac_problems/relative_pose/CentralRelativePoseSacProblem.hpp>
+#include <sstream>
+
+#include "command.h"
+#include "rsslam/core/errors.h"
+#include "rsslam/core/se3.h"
+#include "rsslam/proposals/hypothesis_engine.h"
+
+namespace rsslam::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path DataDir() {
+  const char* env = std::getenv("RSSLAM_SHARED_DATA");
+  const fs::path p = env && *env ? env : "../shared/data";
+  if (!fs::exists(p))
+    throw InputError(p.string(), 0,
+                     "shared data folder not found (set RSSLAM_SHARED_DATA to the folder holding "
+                     "kitti_odometry/ and scannet_pairs/)");
+  return p;
+}
+
+struct PairData {
+  std::string name;
+  Eigen::Matrix3d K1, K2;
+  SE3 T_1_2;  // ground truth, camera 2 into camera 1
+  std::string img1, img2;
+};
+
+struct Matches {
+  std::vector<cv::Point2f> uv1, uv2;
+};
+
+enum class Features { kOrb, kSift };
+
+Matches Match(const cv::Mat& a, const cv::Mat& b, Features features) {
+  cv::Ptr<cv::Feature2D> det;
+  if (features == Features::kOrb) det = cv::ORB::create(2000);
+  else det = cv::SIFT::create(2000);
+  std::vector<cv::KeyPoint> ka, kb;
+  cv::Mat da, db;
+  det->detectAndCompute(a, cv::noArray(), ka, da);
+  det->detectAndCompute(b, cv::noArray(), kb, db);
+  Matches m;
+  if (da.empty() || db.empty()) return m;
+  cv::BFMatcher matcher(features == Features::kOrb ? cv::NORM_HAMMING : cv::NORM_L2);
+  std::vector<std::vector<cv::DMatch>> knn;
+  matcher.knnMatch(da, db, knn, 2);
+  for (const auto& k : knn) {
+    if (k.size() < 2 || k[0].distance >= 0.8f * k[1].distance) continue;
+    m.uv1.push_back(ka[k[0].queryIdx].pt);
+    m.uv2.push_back(kb[k[0].trainIdx].pt);
+  }
+  return m;
+}
+
+cv::Mat Load(const std::string& path) {
+  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (img.empty()) throw InputError(path, 0, "cannot read the image");
+  return img;
+}
+
+std::vector<Eigen::Vector3d> Bearings(const std::vector<cv::Point2f>& uv, const Eigen::Matrix3d& K) {
+  std::vector<Eigen::Vector3d> f;
+  const Eigen::Matrix3d Ki = K.inverse();
+  for (const auto& p : uv) f.push_back((Ki * Eigen::Vector3d(p.x, p.y, 1)).normalized());
+  return f;
+}
+
+// ---- data sets
+
+std::vector<SE3> ReadKittiPoses(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), 0, "cannot open the KITTI pose file");
+  std::vector<SE3> poses;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    std::istringstream s(line);
+    Eigen::Matrix<double, 3, 4> M;
+    for (int k = 0; k < 12; ++k)
+      if (!(s >> M(k / 4, k % 4))) throw InputError(file.string(), n, "expected 12 numbers");
+    poses.push_back(SE3(ProjectToSO3(M.leftCols<3>()), M.col(3)));
+  }
+  return poses;
+}
+
+Eigen::Matrix3d ReadKittiK(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), 0, "cannot open calib.txt");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.rfind("P0:", 0) != 0) continue;
+    std::istringstream s(line.substr(3));
+    double P[12];
+    for (double& v : P)
+      if (!(s >> v)) throw InputError(file.string(), n, "expected 12 numbers after P0:");
+    Eigen::Matrix3d K;
+    K << P[0], P[1], P[2], P[4], P[5], P[6], P[8], P[9], P[10];
+    return K;
+  }
+  throw InputError(file.string(), 0, "no P0: line");
+}
+
+std::vector<PairData> KittiPairs(const fs::path& root, const std::string& seq, int count) {
+  const auto poses = ReadKittiPoses(root / "poses" / (seq + ".txt"));
+  const Eigen::Matrix3d K = ReadKittiK(root / "sequences" / seq / "calib.txt");
+  std::vector<PairData> pairs;
+  for (int i = 0; i < count && i + 1 < static_cast<int>(poses.size()); ++i) {
+    char a[16], b[16];
+    std::snprintf(a, sizeof a, "%06d.png", i);
+    std::snprintf(b, sizeof b, "%06d.png", i + 1);
+    PairData p;
+    p.name = seq + "/" + a;
+    p.K1 = p.K2 = K;
+    p.T_1_2 = poses[i].Inverse() * poses[i + 1];
+    p.img1 = (root / "sequences" / seq / "image_0" / a).string();
+    p.img2 = (root / "sequences" / seq / "image_0" / b).string();
+    pairs.push_back(p);
+  }
+  return pairs;
+}
+
+std::vector<PairData> ScannetPairs(const fs::path& root, int count) {
+  const fs::path file = root / "pairs_with_gt.txt";
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), 0, "cannot open pairs_with_gt.txt");
+  std::vector<PairData> pairs;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line) && static_cast<int>(pairs.size()) < count) {
+    ++n;
+    if (line.empty()) continue;
+    std::istringstream s(line);
+    PairData p;
+    std::string a, b;
+    double rot0, rot1, K0[9], K1[9], T[16];
+    if (!(s >> a >> b >> rot0 >> rot1))
+      throw InputError(file.string(), n, "expected img0 img1 rot0 rot1 K0(9) K1(9) T_0to1(16)");
+    for (double& v : K0) if (!(s >> v)) throw InputError(file.string(), n, "expected K0 (9 numbers)");
+    for (double& v : K1) if (!(s >> v)) throw InputError(file.string(), n, "expected K1 (9 numbers)");
+    for (double& v : T) if (!(s >> v)) throw InputError(file.string(), n, "expected T_0to1 (16 numbers)");
+    if (rot0 != 0 || rot1 != 0) throw InputError(file.string(), n, "rotated images are not supported");
+    p.name = a;
+    p.K1 = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K0);
+    p.K2 = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(K1);
+    Eigen::Matrix4d M = Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(T);
+    const SE3 T_2_1(ProjectToSO3(M.topLeftCorner<3, 3>()), M.topRightCorner<3, 1>());
+    p.T_1_2 = T_2_1.Inverse();  // T_0to1 maps camera-0 (our 1) into camera-1 (our 2)
+    p.img1 = (root / "images" / a).string();
+    p.img2 = (root / "images" / b).string();
+    pairs.push_back(p);
+  }
+  return pairs;
+}
+
+// ---- methods
+
+struct Estimate {
+  bool ok = false;
+  Eigen::Matrix3d R_1_2 = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_1_2 = Eigen::Vector3d::Zero();
+  double ms = 0;
+  int hypotheses = 0;
+};
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+Estimate RunOpenCv(const Matches& m, const PairData& p) {
+  Estimate e;
+  if (m.uv1.size() < 5) return e;
+  cv::Mat K;
+  const Eigen::Matrix3d Ke = 0.5 * (p.K1 + p.K2);  // OpenCV takes one K for both views
+  cv::Mat(3, 3, CV_64F, const_cast<double*>(Eigen::Matrix<double, 3, 3, Eigen::RowMajor>(Ke).data())).copyTo(K);
+  const auto t0 = Clock::now();
+  cv::Mat mask;
+  cv::Mat E = cv::findEssentialMat(m.uv1, m.uv2, K, cv::RANSAC, 0.999, 1.0, mask);
+  cv::Mat R, t;
+  if (E.rows >= 3) {
+    cv::recoverPose(E.rowRange(0, 3), m.uv1, m.uv2, K, R, t, mask);
+    e.ms = Ms(t0);
+    // recoverPose: x2 = R x1 + t, i.e. T_2_1.
+    Eigen::Matrix3d R21;
+    Eigen::Vector3d t21;
+    for (int r = 0; r < 3; ++r) {
+      t21[r] = t.at<double>(r);
+      for (int c = 0; c < 3; ++c) R21(r, c) = R.at<double>(r, c);
+    }
+    e.R_1_2 = R21.transpose();
+    e.t_1_2 = -(R21.transpose() * t21);
+    e.ok = true;
+  }
+  return e;
+}
+
+Estimate RunOpenGv(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
+                   double focal) {
+  Estimate e;
+  if (f1.size() < 8) return e;
+  opengv::bearingVectors_t b1(f1.begin(), f1.end()), b2(f2.begin(), f2.end());
+  const auto t0 = Clock::now();
+  opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
+  using Problem = opengv::sac_problems::relative_pose::CentralRelativePoseSacProblem;
+  opengv::sac::Ransac<Problem> ransac;
+  ransac.sac_model_ = std::make_shared<Problem>(adapter, Problem::STEWENIUS, /*randomSeed=*/false);
+  ransac.threshold_ = 1.0 - std::cos(std::atan(1.0 / focal));  // 1 px, OpenGV's bearing metric
+  ransac.max_iterations_ = 1000;
+  ransac.probability_ = 0.999;
+  if (ransac.computeModel()) {
+    e.ms = Ms(t0);
+    e.R_1_2 = ransac.model_coefficients_.leftCols<3>();
+    e.t_1_2 = ransac.model_coefficients_.col(3);
+    e.ok = true;
+  }
+  return e;
+}
+
+Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
+                 double focal, bool second) {
+  Estimate e;
+  RelativePoseEngineOptions options;
+  options.ransac.threshold_px = 1.0;
+  options.ransac.confidence = 0.999;
+  options.ransac.second_ransac = second;
+  if (!second) options.ransac.max_hypotheses = 1;  // the best hypothesis only
+  options.ransac.seed = 7;
+  const auto t0 = Clock::now();
+  const auto result = EstimateRelativePose(f1, f2, focal, options);
+  e.ms = Ms(t0);
+  if (!result.report.success) return e;
+  e.R_1_2 = result.best().model.R_1_2;
+  e.t_1_2 = result.best().model.t_1_2;
+  e.hypotheses = result.report.hypotheses_kept;
+  e.ok = true;
+  return e;
+}
+
+// ---- statistics
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(pos);
+  const double frac = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
+}
+
+struct Stats {
+  std::vector<double> ms, rot, tdir, hyp;
+  int failures = 0;
+  int pairs = 0;
+  void Add(const Estimate& e, const SE3& gt) {
+    ++pairs;
+    if (!e.ok) {
+      ++failures;
+      rot.push_back(180);
+      tdir.push_back(180);
+      return;
+    }
+    ms.push_back(e.ms);
+    hyp.push_back(e.hypotheses);
+    const double r = RotationAngle(e.R_1_2.transpose() * gt.rotation()) * 180 / M_PI;
+    const Eigen::Vector3d a = e.t_1_2, b = gt.translation();
+    const double t = (a.norm() == 0 || b.norm() == 0)
+                         ? 90.0
+                         : std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / M_PI;
+    rot.push_back(r);
+    tdir.push_back(t);
+    if (r > 10 || t > 10) ++failures;
+  }
+};
+
+std::string Fmt(double v, int prec = 2) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(prec) << v;
+  return s.str();
+}
+
+std::vector<std::string> RunBench(bool quick) {
+  const fs::path data = DataDir();
+  const int per_seq = quick ? 10 : 50;
+  struct Set {
+    std::string dataset;
+    Features features;
+    std::vector<PairData> pairs;
+  };
+  std::vector<PairData> kitti = KittiPairs(data / "kitti_odometry", "01", per_seq);
+  for (auto& p : KittiPairs(data / "kitti_odometry", "06", per_seq)) kitti.push_back(p);
+  const auto scannet = ScannetPairs(data / "scannet_pairs", quick ? 5 : 1000);
+  const std::vector<Set> sets = {{"kitti", Features::kOrb, kitti},
+                                 {"scannet", Features::kOrb, scannet},
+                                 {"scannet", Features::kSift, scannet}};
+  const char* methods[] = {"opencv_findEssentialMat", "opengv_stewenius_ransac", "rsslam_5pt",
+                           "rsslam_5pt_second_ransac"};
+  std::vector<std::string> rows;
+  std::cout << std::left << std::setw(9) << "dataset" << std::setw(6) << "feat" << std::setw(27)
+            << "method" << std::right << std::setw(6) << "pairs" << std::setw(9) << "matches"
+            << std::setw(9) << "ms_med" << std::setw(10) << "rot_med" << std::setw(10) << "tdir_med"
+            << std::setw(10) << "tdir_p90" << std::setw(7) << "fails" << std::setw(7) << "hyps"
+            << "\n";
+  for (const Set& set : sets) {
+    Stats stats[4];
+    std::vector<double> match_counts;
+    for (const PairData& p : set.pairs) {
+      const Matches m = Match(Load(p.img1), Load(p.img2), set.features);
+      match_counts.push_back(m.uv1.size());
+      const auto f1 = Bearings(m.uv1, p.K1), f2 = Bearings(m.uv2, p.K2);
+      const double focal = 0.25 * (p.K1(0, 0) + p.K1(1, 1) + p.K2(0, 0) + p.K2(1, 1));
+      stats[0].Add(RunOpenCv(m, p), p.T_1_2);
+      stats[1].Add(RunOpenGv(f1, f2, focal), p.T_1_2);
+      stats[2].Add(RunOurs(f1, f2, focal, false), p.T_1_2);
+      stats[3].Add(RunOurs(f1, f2, focal, true), p.T_1_2);
+    }
+    const std::string feat = set.features == Features::kOrb ? "orb" : "sift";
+    for (int k = 0; k < 4; ++k) {
+      const Stats& s = stats[k];
+      const double ms = Percentile(s.ms, 0.5), rot = Percentile(s.rot, 0.5),
+                   tmed = Percentile(s.tdir, 0.5), t90 = Percentile(s.tdir, 0.9),
+                   hyps = Percentile(s.hyp, 0.5), matches = Percentile(match_counts, 0.5);
+      std::cout << std::left << std::setw(9) << set.dataset << std::setw(6) << feat
+                << std::setw(27) << methods[k] << std::right << std::setw(6) << s.pairs
+                << std::setw(9) << Fmt(matches, 0) << std::setw(9) << Fmt(ms) << std::setw(10)
+                << Fmt(rot, 3) << std::setw(10) << Fmt(tmed) << std::setw(10) << Fmt(t90)
+                << std::setw(7) << s.failures << std::setw(7) << Fmt(hyps, 0) << "\n";
+      std::ostringstream j;
+      j << "{\"dataset\": \"" << set.dataset << "\", \"features\": \"" << feat
+        << "\", \"method\": \"" << methods[k] << "\", \"pairs\": " << s.pairs
+        << ", \"threshold_px\": 1.0, \"confidence\": 0.999, \"median_matches\": " << matches
+        << ", \"median_ms\": " << ms << ", \"rot_err_median_deg\": " << rot
+        << ", \"tdir_err_median_deg\": " << tmed << ", \"tdir_err_p90_deg\": " << t90
+        << ", \"failures\": " << s.failures << ", \"median_hypotheses\": " << hyps << "}";
+      rows.push_back(j.str());
+    }
+  }
+  return rows;
+}
+
+const bool kRegistered = RegisterBenchmark(
+    {"relative_pose",
+     "5-point hypothesis engine vs OpenCV findEssentialMat and OpenGV RANSAC (KITTI, ScanNet)",
+     RunBench});
+
+}  // namespace
+}  // namespace rsslam::app

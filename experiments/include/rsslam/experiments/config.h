@@ -1,0 +1,117 @@
+// The experiment config of `rsslam run`: plain structs, bound to YAML once
+// by the Bind* functions below (config_schema.h). A config file may start
+// with `include: base.yaml` and override any field of it.
+//
+//   dataset:    {kind: kitti, path: ../shared/data/kitti_odometry, sequence: "06",
+//                sensor: stereo, max_frames: 0, camera: ~, ...}
+//   estimator:  {kind: fastslam}
+//   seeds:      {simulation: 0, noise: 0, filter: 0}
+//   evaluation: {rpe: {delta: 1, delta_unit: frames, ...}}
+//   output:     {trajectory_native: true, steps: true, map_ply: true, progress: true}
+//
+// Adding a section (the frontend's or an estimator's options) is one Bind
+// function plus one `b.Section(...)` line in the parent's Bind function.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "rsslam/core/camera.h"
+#include "rsslam/experiments/config_schema.h"
+#include "rsslam/experiments/metrics.h"
+#include "rsslam/frontends/dataset.h"
+
+namespace rsslam {
+
+// Where the frames come from: one of the dataset readers or the simulator.
+enum class DatasetSource { kKitti, kEuroc, kTumRgbd, kSim };
+const char* ToString(DatasetSource source);  // "kitti", "euroc", "tum_rgbd", "sim"
+// Throws std::invalid_argument listing the known names.
+DatasetSource DatasetSourceFromString(const std::string& name);
+
+struct DatasetConfig {
+  DatasetSource kind = DatasetSource::kKitti;
+  // The reader's options; `reader.kind` is not bound (it follows `kind`,
+  // see ReaderOptions). Bound at this level: path, sequence, sensor,
+  // ground_truth_max_gap, euroc.*, tum.*.
+  DatasetOptions reader;
+  size_t max_frames = 0;  // frames to process from the start; 0 = all
+  // Replaces the calibration the dataset gives (the images must already be
+  // undistorted / rectified for it).
+  std::optional<PinholeCamera> camera;
+
+  // The reader options with `kind` filled in. Throws std::logic_error for
+  // the simulator, which has no reader.
+  DatasetOptions ReaderOptions() const;
+  bool IsValid(std::string* error) const;
+};
+
+enum class EstimatorKind { kFastSlam, kEkf1Point, kRgbdGraph };
+const char* ToString(EstimatorKind kind);  // "fastslam", "ekf_1point", "rgbd_graph"
+EstimatorKind EstimatorKindFromString(const std::string& name);
+
+struct EstimatorConfig {
+  EstimatorKind kind = EstimatorKind::kFastSlam;
+  // Each estimator's Options struct becomes a sub-section here
+  // (`fastslam`, `ekf_1point`, `rgbd_graph`) when it exists.
+};
+
+// Separate, logged seeds (OpenVINS' sim_seed_* in VioManagerOptions.h), so
+// the filter's randomness can change while the simulated world stays.
+struct SeedsConfig {
+  uint64_t simulation = 0;  // the simulator's world and trajectory
+  uint64_t noise = 0;       // measurement noise the simulator adds
+  uint64_t filter = 0;      // the estimator's draws: RANSAC samples, proposals, resampling
+};
+
+struct EvaluationConfig {
+  // RPE as metrics.json's rpe_frame reports it (evo's defaults: consecutive
+  // frames, pairs chosen on the estimate).
+  RpeOptions rpe;
+  bool IsValid(std::string* error) const { return rpe.IsValid(error); }
+};
+
+// What a run writes besides the always-written trajectory.tum, config.yaml,
+// manifest.json and metrics.json.
+struct OutputConfig {
+  bool trajectory_native = true;  // also the dataset's own format (trajectory.kitti / .euroc)
+  bool steps = true;              // steps.csv, one row a frame
+  bool map_ply = true;            // map.ply of the best particle's landmarks
+  bool progress = true;           // progress bar on stderr (frames, fps, ESS)
+};
+
+struct ExperimentConfig {
+  DatasetConfig dataset;
+  EstimatorConfig estimator;
+  SeedsConfig seeds;
+  EvaluationConfig evaluation;
+  OutputConfig output;
+};
+
+// Bind functions, one a struct (config_schema.h).
+void BindPinholeCamera(Binder& b, PinholeCamera* camera);
+void BindDistortion(Binder& b, Distortion* distortion);
+void BindEurocOptions(Binder& b, EurocOptions* options);
+void BindTumOptions(Binder& b, TumOptions* options);
+void BindDatasetConfig(Binder& b, DatasetConfig* dataset);
+void BindEstimatorConfig(Binder& b, EstimatorConfig* estimator);
+void BindSeedsConfig(Binder& b, SeedsConfig* seeds);
+void BindRpeOptions(Binder& b, RpeOptions* rpe);
+void BindEvaluationConfig(Binder& b, EvaluationConfig* evaluation);
+void BindOutputConfig(Binder& b, OutputConfig* output);
+void BindExperimentConfig(Binder& b, ExperimentConfig* config);
+
+// Loads a config file (with its includes) over the defaults and validates
+// it. Throws InputError naming the file, line and key.
+ExperimentConfig LoadExperimentConfig(const std::string& path);
+// The same from YAML text; `name` stands for the file in messages.
+ExperimentConfig ParseExperimentConfig(const std::string& text, const std::string& name,
+                                       const std::string& base_dir = ".");
+// The effective config as YAML: every key, defaults filled in, seeds included.
+std::string ExperimentConfigToYaml(const ExperimentConfig& config);
+// Field-by-field equality through the schema (doubles compared exactly, as
+// their round-trip text).
+bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b);
+
+}  // namespace rsslam

@@ -1,0 +1,201 @@
+#include "rsslam/experiments/config.h"
+
+#include <stdexcept>
+
+#include "rsslam/core/frame_measurements.h"
+
+namespace rsslam {
+
+namespace {
+
+template <typename E, size_t N>
+E FromName(const std::string& name, const char* what, const E (&values)[N]) {
+  std::string known;
+  for (const E v : values) {
+    if (name == ToString(v)) return v;
+    known += (known.empty() ? "" : ", ") + std::string(ToString(v));
+  }
+  throw std::invalid_argument(std::string("unknown ") + what + " '" + name + "'; known: " + known);
+}
+
+constexpr DatasetSource kDatasetSources[] = {DatasetSource::kKitti, DatasetSource::kEuroc,
+                                             DatasetSource::kTumRgbd, DatasetSource::kSim};
+constexpr EstimatorKind kEstimatorKinds[] = {EstimatorKind::kFastSlam, EstimatorKind::kEkf1Point,
+                                             EstimatorKind::kRgbdGraph};
+
+}  // namespace
+
+const char* ToString(DatasetSource source) {
+  switch (source) {
+    case DatasetSource::kKitti: return "kitti";
+    case DatasetSource::kEuroc: return "euroc";
+    case DatasetSource::kTumRgbd: return "tum_rgbd";
+    case DatasetSource::kSim: return "sim";
+  }
+  return "?";
+}
+
+DatasetSource DatasetSourceFromString(const std::string& name) {
+  return FromName(name, "dataset kind", kDatasetSources);
+}
+
+const char* ToString(EstimatorKind kind) {
+  switch (kind) {
+    case EstimatorKind::kFastSlam: return "fastslam";
+    case EstimatorKind::kEkf1Point: return "ekf_1point";
+    case EstimatorKind::kRgbdGraph: return "rgbd_graph";
+  }
+  return "?";
+}
+
+EstimatorKind EstimatorKindFromString(const std::string& name) {
+  return FromName(name, "estimator", kEstimatorKinds);
+}
+
+DatasetOptions DatasetConfig::ReaderOptions() const {
+  DatasetOptions options = reader;
+  switch (kind) {
+    case DatasetSource::kKitti: options.kind = DatasetKind::kKitti; break;
+    case DatasetSource::kEuroc: options.kind = DatasetKind::kEuroc; break;
+    case DatasetSource::kTumRgbd: options.kind = DatasetKind::kTumRgbd; break;
+    case DatasetSource::kSim:
+      throw std::logic_error("DatasetConfig::ReaderOptions: the simulator has no reader");
+  }
+  return options;
+}
+
+bool DatasetConfig::IsValid(std::string* error) const {
+  if (kind != DatasetSource::kSim && !ReaderOptions().IsValid(error)) return false;
+  if (camera.has_value()) {
+    std::string why;
+    if (!camera->IsValid(&why)) {
+      if (error) *error = "camera: " + why;
+      return false;
+    }
+  }
+  return true;
+}
+
+void BindPinholeCamera(Binder& b, PinholeCamera* c) {
+  b.Field("fx", &c->fx, "focal length, px")
+      .Field("fy", &c->fy, "focal length, px")
+      .Field("cx", &c->cx, "principal point, px")
+      .Field("cy", &c->cy, "principal point, px")
+      .Field("width", &c->width, "image width, px")
+      .Field("height", &c->height, "image height, px");
+}
+
+void BindDistortion(Binder& b, Distortion* d) {
+  b.Field("k1", &d->k1).Field("k2", &d->k2).Field("p1", &d->p1).Field("p2", &d->p2).Field(
+      "k3", &d->k3);
+}
+
+void BindEurocOptions(Binder& b, EurocOptions* o) {
+  b.Field("rectify_alpha", &o->rectify_alpha,
+          "stereoRectify free scaling: 0 valid pixels only, 1 every source pixel");
+  b.Field("stereo_max_dt", &o->stereo_max_dt, "s, largest cam0/cam1 timestamp difference");
+}
+
+void BindTumOptions(Binder& b, TumOptions* o) {
+  b.Enum("camera", &o->camera, ToString, TumCameraFromString,
+         {TumCamera::kAuto, TumCamera::kFr1, TumCamera::kFr2, TumCamera::kFr3,
+          TumCamera::kRosDefault, TumCamera::kCustom},
+         "calibration; auto picks fr1/fr2/fr3 from the folder name");
+  b.Section("custom_camera", &o->custom_camera, BindPinholeCamera, "used when camera: custom");
+  b.Section("custom_distortion", &o->custom_distortion, BindDistortion,
+            "used when camera: custom");
+  b.Field("max_association_dt", &o->max_association_dt, "s, RGB-depth pairing tolerance");
+  b.Field("depth_scale", &o->depth_scale, "depth PNG value per metre");
+  b.Field("undistort", &o->undistort, "undistort colour and depth with the camera's distortion");
+}
+
+void BindDatasetConfig(Binder& b, DatasetConfig* d) {
+  b.Enum("kind", &d->kind, ToString, DatasetSourceFromString,
+         {DatasetSource::kKitti, DatasetSource::kEuroc, DatasetSource::kTumRgbd,
+          DatasetSource::kSim},
+         "frame source");
+  b.Field("path", &d->reader.path, "dataset folder");
+  b.Field("sequence", &d->reader.sequence, "KITTI: \"00\"..\"21\"; EuRoC/TUM: optional sub-folder");
+  b.Enum("sensor", &d->reader.sensor, ToString, SensorKindFromString,
+         {SensorKind::kMono, SensorKind::kStereo, SensorKind::kRgbd});
+  b.Field("max_frames", &d->max_frames, "frames to process; 0 = all");
+  b.Field("ground_truth_max_gap", &d->reader.ground_truth_max_gap,
+          "s, largest ground-truth gap to interpolate over");
+  b.Optional("camera", &d->camera, BindPinholeCamera,
+             "replaces the dataset's calibration; ~ = use the dataset's");
+  b.Section("euroc", &d->reader.euroc, BindEurocOptions);
+  b.Section("tum", &d->reader.tum, BindTumOptions);
+  b.CheckValid(d);
+}
+
+void BindEstimatorConfig(Binder& b, EstimatorConfig* e) {
+  b.Enum("kind", &e->kind, ToString, EstimatorKindFromString,
+         {EstimatorKind::kFastSlam, EstimatorKind::kEkf1Point, EstimatorKind::kRgbdGraph});
+}
+
+void BindSeedsConfig(Binder& b, SeedsConfig* s) {
+  b.Field("simulation", &s->simulation, "simulated world and trajectory");
+  b.Field("noise", &s->noise, "simulated measurement noise");
+  b.Field("filter", &s->filter, "estimator: RANSAC, proposals, resampling");
+}
+
+void BindRpeOptions(Binder& b, RpeOptions* o) {
+  b.Field("delta", &o->delta, "pair spacing, in delta_unit");
+  b.Enum("delta_unit", &o->delta_unit, ToString, DeltaUnitFromString,
+         {DeltaUnit::kFrames, DeltaUnit::kMeters});
+  b.Field("pairs_from_reference", &o->pairs_from_reference,
+          "choose pairs on the ground truth's path instead of the estimate's");
+  b.Enum("alignment", &o->alignment, ToString, AlignmentFromString,
+         {Alignment::kNone, Alignment::kSE3, Alignment::kSim3});
+  b.CheckValid(o);
+}
+
+void BindEvaluationConfig(Binder& b, EvaluationConfig* e) {
+  b.Section("rpe", &e->rpe, BindRpeOptions, "relative pose error (metrics.json rpe_frame)");
+}
+
+void BindOutputConfig(Binder& b, OutputConfig* o) {
+  b.Field("trajectory_native", &o->trajectory_native,
+          "also write the trajectory in the dataset's own format");
+  b.Field("steps", &o->steps, "steps.csv, one row a frame");
+  b.Field("map_ply", &o->map_ply, "map.ply of the best particle's landmarks");
+  b.Field("progress", &o->progress, "progress bar on stderr");
+}
+
+void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
+  b.Section("dataset", &c->dataset, BindDatasetConfig);
+  b.Section("estimator", &c->estimator, BindEstimatorConfig);
+  b.Section("seeds", &c->seeds, BindSeedsConfig, "separate, logged seeds");
+  b.Section("evaluation", &c->evaluation, BindEvaluationConfig);
+  b.Section("output", &c->output, BindOutputConfig, "what to write besides the fixed outputs");
+}
+
+ExperimentConfig LoadExperimentConfig(const std::string& path) {
+  ExperimentConfig config;
+  ConfigSchema schema(&config, BindExperimentConfig);
+  schema.ApplyFile(path);
+  schema.Validate();
+  return config;
+}
+
+ExperimentConfig ParseExperimentConfig(const std::string& text, const std::string& name,
+                                       const std::string& base_dir) {
+  ExperimentConfig config;
+  ConfigSchema schema(&config, BindExperimentConfig);
+  schema.ApplyString(text, name, base_dir);
+  schema.Validate();
+  return config;
+}
+
+std::string ExperimentConfigToYaml(const ExperimentConfig& config) {
+  // The schema only reads through the pointer when writing.
+  ExperimentConfig copy = config;
+  ConfigSchema schema(&copy, BindExperimentConfig);
+  return schema.ToYaml();
+}
+
+bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
+  return ExperimentConfigToYaml(a) == ExperimentConfigToYaml(b);
+}
+
+}  // namespace rsslam

@@ -1,0 +1,86 @@
+// Stereo matching on a rectified pair (issue 6, item 5): each left feature
+// is matched to a right feature of the same rows (+- max_row_offset_px, the
+// detectors' localisation error) inside the disparity range by descriptor
+// distance, refined to sub-pixel disparity by a zero-mean SAD patch search
+// along the left feature's row and a parabola fit through the minimum
+// (as in ORB-SLAM2's stereo matching), then triangulated with
+// StereoRig::Triangulate and its Jacobian: cov(p_c) = J diag(s_uL^2, s_uR^2, s_v^2) J^T.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "rsslam/core/camera.h"
+#include "rsslam/core/frame_measurements.h"
+#include "rsslam/frontends/features.h"
+
+namespace rsslam {
+
+struct StereoMatcherOptions {
+  // Right candidates within +- this many rows (at octave 0; an ORB keypoint
+  // of octave o gets scale_factor^o of it, and so does search_radius_px).
+  double max_row_offset_px = 2.0;
+  double min_disparity_px = 1.0;   // KITTI: 1 px is 387 m
+  double max_disparity_px = 250;   // KITTI: 250 px is 1.6 m
+  double max_binary_distance = 60; // Hamming bits (ORB of 256)
+  double max_float_distance = 300; // L2 (SIFT)
+  double ratio = 0.9;              // best < ratio * second best among the row's candidates
+  bool subpixel = true;
+  int patch_radius_px = 5;         // SAD window (2r+1)^2
+  int search_radius_px = 3;        // integer shifts tried around the matched column
+  // Measurement noise of (uL, uR, v) at octave 0 (px); an ORB keypoint of
+  // octave o has scale_factor^o of it (SIFT: octave 0 assumed).
+  double pixel_sigma_px = 1.0;
+  double octave_scale_factor = 1.2;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct StereoMatch {
+  int left = -1, right = -1;  // feature indices
+  double u_right = 0;         // refined right column, px
+  float distance = 0;         // descriptor distance
+};
+
+struct StereoReport {
+  int left_features = 0, right_features = 0;
+  int descriptor_matches = 0;  // after row, disparity, distance and ratio tests
+  int unique_matches = 0;      // after one-to-one on the right features
+  int refined = 0;             // passed the sub-pixel step (= unique when subpixel is off)
+  int triangulated = 0;        // 3D points produced
+};
+
+class StereoMatcher {
+ public:
+  // Throws std::invalid_argument when the options or the rig are not valid.
+  StereoMatcher(const StereoMatcherOptions& options, const StereoRig& rig);
+
+  // Matches features of the rectified pair. Throws std::invalid_argument when
+  // the images differ in size or the descriptor types differ.
+  std::vector<StereoMatch> Match(const cv::Mat& left_image, const FeatureSet& left,
+                                 const cv::Mat& right_image, const FeatureSet& right,
+                                 StereoReport* report = nullptr) const;
+
+  // Fills u_right, p_c and cov_p_c of (*features)[m.left] for each
+  // match (features index like `left.keypoints`); returns how many.
+  int Triangulate(const std::vector<StereoMatch>& matches, const FeatureSet& left,
+                  std::vector<Feature>* features) const;
+
+  const StereoRig& rig() const { return rig_; }
+
+ private:
+  // Sub-pixel right column for left pixel (uL, v) near column u_right;
+  // false when the SAD minimum lies on the edge of the search range or the
+  // patches leave the images.
+  bool Refine(const cv::Mat& left_image, const cv::Mat& right_image, const cv::Point2f& left_pt,
+              double u_right, int search_radius, double* refined) const;
+  // scale_factor^octave of an ORB keypoint (1 for SIFT and octave 0).
+  double OctaveScale(const cv::KeyPoint& kp, bool binary) const;
+
+  StereoMatcherOptions options_;
+  StereoRig rig_;
+};
+
+}  // namespace rsslam

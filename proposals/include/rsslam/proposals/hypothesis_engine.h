@@ -1,0 +1,43 @@
+// The monocular hypothesis engine of RS-SLAM: 5-point RANSAC with the second
+// RANSAC (ransac.h) on one frame pair's bearing correspondences, with the
+// degenerate cases detected and handled. Stereo (StereoThreePointEstimator)
+// and map-based (P3PEstimator) hypotheses need no extra logic: RunRansac.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rsslam/proposals/estimators.h"
+#include "rsslam/proposals/ransac.h"
+
+namespace rsslam {
+
+struct RelativePoseEngineOptions {
+  RansacOptions ransac;
+  FivePointSolver solver = FivePointSolver::kStewenius;
+  bool check_cheirality = true;
+  // Median rotation-compensated parallax of the inliers below this (deg):
+  // standstill or pure rotation; the translation direction is then noise, so
+  // rotation-only hypotheses (t_1_2 = 0) replace the essential-matrix ones.
+  double min_parallax_deg = 0.1;
+  // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
+  // least this fraction of the essential matrix's inliers, the motion is
+  // treated as rotation only (the extra translation explains nothing).
+  double rotation_support_ratio = 0.95;
+  bool IsValid(std::string* error) const;
+};
+
+// Hypotheses best first. With report.degeneracy == kLowParallax they are
+// rotation-only (t_1_2 = 0, 3x3 covariance over dphi); otherwise 5x5 over
+// [dt (TangentBasisS2(t_1_2)); dphi].
+RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3d>& bearings_1,
+                                                const std::vector<Eigen::Vector3d>& bearings_2,
+                                                double focal_px,
+                                                const RelativePoseEngineOptions& options);
+
+// Median over `indices` of the angle (deg) between f_1 and R_1_2 f_2.
+double MedianParallaxDeg(const std::vector<Eigen::Vector3d>& bearings_1,
+                         const std::vector<Eigen::Vector3d>& bearings_2,
+                         const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices);
+
+}  // namespace rsslam

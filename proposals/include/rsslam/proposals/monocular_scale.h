@@ -1,0 +1,64 @@
+// Monocular scale per particle (issue 5, item 4). The 5-point hypotheses give
+// the translation direction only; each particle resolves the length |t| with
+// its own landmarks (RS-SLAM, Lee et al. 2011, sec. III-C): the points of the
+// frame pair triangulated with a unit baseline have distances d_unit from the
+// previous camera, the particle's map puts the same landmarks at distances
+// d_map from the particle's previous pose, and the scale is the robust
+// (median) ratio d_map / d_unit. Before the map knows any depth (the first
+// frames), the scale is the configured first baseline, then the particle's
+// own speed |v| dt.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rsslam/core/particle.h"
+
+namespace rsslam {
+
+struct MonocularScaleOptions {
+  double initial_baseline = 0.05;  // m, |t| between the first two frames (no map depth yet)
+  int min_points = 5;              // map depths needed for a map-based scale
+  // A landmark's depth counts when its relative std is below this
+  // (inverse depth: sigma_rho / rho; XYZ: the std along the ray / distance).
+  double max_relative_depth_sigma = 0.25;
+  // Image noise in angle (rad): the std of s_i, pixel_sigma / focal.
+  double sigma_angle = 0.002;
+  // Std of the scale, relative: at least min_relative_sigma for a map-based
+  // scale (1.4826 MAD / sqrt(n) otherwise), fallback_relative_sigma when it
+  // comes from the first baseline or the particle's velocity.
+  double min_relative_sigma = 0.02;
+  double fallback_relative_sigma = 0.3;
+  bool IsValid(std::string* error) const;
+};
+
+// The rays of one hypothesis's inliers, in the previous camera's frame.
+struct ScaleRays {
+  Eigen::Vector3d t_1_2 = Eigen::Vector3d::UnitZ();  // unit direction of the hypothesis
+  std::vector<int64_t> track_ids;
+  std::vector<Eigen::Vector3d> bearings_1;  // f_1
+  std::vector<Eigen::Vector3d> rays_2;      // b = R_1_2 f_2
+};
+ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& bearings_1,
+                        const std::vector<Eigen::Vector3d>& bearings_2,
+                        const std::vector<int64_t>& track_ids, const Eigen::Matrix3d& R_1_2,
+                        const Eigen::Vector3d& t_1_2, const std::vector<int>& indices);
+
+enum class ScaleSource { kMap, kVelocity, kInitialBaseline };
+const char* ToString(ScaleSource source);  // "map", "velocity", "initial_baseline"
+
+struct ScaleEstimate {
+  double scale = 0;  // m, the length of t_1_2
+  double sigma = 0;  // m
+  int num_points = 0;  // map depths used
+  ScaleSource source = ScaleSource::kInitialBaseline;
+};
+
+// The scale for `particle` (its state at the previous frame); dt the frame
+// interval (for the velocity fallback).
+ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& rays,
+                                    double dt, const MonocularScaleOptions& options);
+
+}  // namespace rsslam

@@ -1,0 +1,136 @@
+// Motion-model proposals (issue 5, item 5) and the pieces every proposal of
+// proposals/ shares: Gaussian (mixture) densities on SE(3) and the names of
+// the degenerate cases.
+//
+//  constant_velocity  the baseline RS-SLAM replaces (Davison et al.,
+//                     MonoSLAM, PAMI 2007, sec. 3.2: constant velocity with
+//                     white acceleration noise): T = T_prev Exp(v dt) Exp(e),
+//                     e ~ N(0, diag(s_a^2 I, s_w^2 I) dt^4), i.e. the impulse
+//                     a dt acting for dt.
+//  fastslam2          Montemerlo et al., "FastSLAM 2.0", IJCAI 2003, eq. 11-13:
+//                     the constant-velocity prior updated by the frame's
+//                     measurements of the particle's own landmarks,
+//                     Sigma = (Sigma_p^-1 + sum H^T Q^-1 H)^-1 with
+//                     Q = H_l P H_l^T + R, the mean found by a few Gauss-Newton
+//                     iterations; the pose is drawn from N(mean, Sigma).
+//
+// Densities are over the right-perturbation tangent of se3.h: a Gaussian
+// "at" T_mean with covariance S is T = T_mean Exp(xi), xi ~ N(0, S), and its
+// log density at T is log N(Log(T_mean^-1 T); 0, S) (the Jacobian of Log is
+// 1 + O(|xi|^2), neglected).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <string>
+#include <vector>
+
+#include "rsslam/core/proposal.h"
+
+namespace rsslam {
+
+// What made a frame degenerate for a proposal (issue 5, item 6).
+enum class ProposalDegeneracy {
+  kNone,
+  kTooFewMatches,   // fewer correspondences / map points than the solver needs
+  kStandstill,      // no parallax and (nearly) no rotation
+  kPureRotation,    // no parallax, but rotation
+  kLowInlierRatio,  // RANSAC found no model with enough support
+  kNoImu,           // imu: no samples between the frames
+};
+// "none" (ToString gives "" for kNone in ProposalStats::degeneracy),
+// "too_few_matches", "standstill", "pure_rotation", "low_inlier_ratio", "no_imu".
+const char* ToString(ProposalDegeneracy degeneracy);
+
+// log N(x; 0, S) from the Cholesky factor of S; -inf when S is not positive definite.
+double LogGaussian(const Eigen::VectorXd& x, const Eigen::LLT<Eigen::MatrixXd>& llt);
+// A covariance made safe to factor: symmetrised, NaN-free, eigenvalues
+// floored at floor^2 per axis (floor: 6 stds, 3 translation then 3 rotation).
+Matrix6d RegularizeCovariance(const Matrix6d& S, const Vector6d& floor_std);
+
+// A weighted mixture of Gaussians on SE(3); with one component, a Gaussian.
+class SE3GaussianMixture {
+ public:
+  // weight > 0 (need not be normalised); S symmetric positive definite.
+  void Add(const SE3& T_mean, const Matrix6d& S, double weight);
+  bool empty() const { return components_.empty(); }
+  size_t size() const { return components_.size(); }
+  const SE3& mean(size_t k) const { return components_[k].T_mean; }
+  const Matrix6d& covariance(size_t k) const { return components_[k].S; }
+  double weight(size_t k) const { return components_[k].weight; }
+
+  // Picks a component by weight, then draws from it. *component, if given,
+  // receives its index.
+  SE3 Sample(CounterRng& rng, size_t* component = nullptr) const;
+  // log q(T) = log sum_k w_k N(Log(T_k^-1 T); 0, S_k).
+  double LogDensity(const SE3& T) const;
+
+ private:
+  struct Component {
+    SE3 T_mean;
+    Matrix6d S;
+    Matrix6d L;  // lower Cholesky factor
+    Eigen::LLT<Eigen::MatrixXd> llt;
+    double weight = 0;
+  };
+  std::vector<Component> components_;
+  double total_weight_ = 0;
+};
+
+// Constant-velocity prediction T_prev Exp(v dt) and its covariance.
+struct ConstantVelocityOptions {
+  // MonoSLAM's hand-held values (Davison et al. 2007, sec. 3.2 / their code:
+  // 4 m/s^2, 6 rad/s^2): std of the white linear and angular acceleration.
+  double sigma_accel_linear = 4.0;   // m/s^2
+  double sigma_accel_angular = 6.0;  // rad/s^2
+  bool IsValid(std::string* error) const;
+};
+SE3 PredictConstantVelocity(const Particle& particle, double dt);
+// diag(s_a^2 I, s_w^2 I) dt^4, dt floored at 1 ms.
+Matrix6d ConstantVelocityCovariance(const ConstantVelocityOptions& options, double dt);
+
+class ConstantVelocityProposal : public Proposal {
+ public:
+  explicit ConstantVelocityProposal(const ConstantVelocityOptions& options);
+  std::string name() const override { return "constant_velocity"; }
+  void Prepare(const ProposalContext& context) override;
+  PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
+  // The density of Sample for `particle` (the particle's state at the
+  // previous frame): a one-component mixture.
+  SE3GaussianMixture Density(const Particle& particle) const;
+
+ private:
+  ConstantVelocityOptions options_;
+  double dt_ = 0;
+  Matrix6d S_ = Matrix6d::Identity();
+};
+
+struct FastSlam2Options {
+  ConstantVelocityOptions prior;
+  int iterations = 3;  // Gauss-Newton iterations of prior + reprojection terms
+  // A measurement whose squared Mahalanobis distance against Q + H Sigma H^T
+  // exceeds the chi-square 99.9% quantile is left out (outliers, mismatches).
+  double gate_chi2_2dof = 13.82;
+  double gate_chi2_3dof = 16.27;
+  int min_measurements = 3;  // fewer: sample the prior
+  bool IsValid(std::string* error) const;
+};
+
+class FastSlam2Proposal : public Proposal {
+ public:
+  explicit FastSlam2Proposal(const FastSlam2Options& options);
+  std::string name() const override { return "fastslam2"; }
+  void Prepare(const ProposalContext& context) override;
+  PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
+  ProposalStats stats() const override { return stats_; }
+  // The measurement-updated Gaussian of `particle`; *used, if given, the
+  // number of measurements that entered it.
+  SE3GaussianMixture Density(const Particle& particle, int* used = nullptr) const;
+
+ private:
+  FastSlam2Options options_;
+  ProposalContext context_;
+  Matrix6d S_prior_ = Matrix6d::Identity();
+  ProposalStats stats_;
+};
+
+}  // namespace rsslam

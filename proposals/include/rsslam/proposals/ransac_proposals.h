@@ -1,0 +1,133 @@
+// RANSAC proposals (issue 5, item 5): the RS-SLAM contribution (Lee,
+// Fraundorfer, Pollefeys, IROS 2011, sec. III): the particle's pose is drawn
+// from the mixture of RANSAC hypotheses (first and second RANSAC,
+// hypothesis_engine.h / ransac.h), each a Gaussian with the covariance the
+// image noise gives it, composed with the particle's previous pose.
+//
+//  rs_mono_5pt(_single)    5-point on the bearings tracked from the previous
+//                          frame; |t| per particle (monocular_scale.h).
+//  rs_stereo_3pt(_single)  3-point on stereo-triangulated points: metric.
+//  p3p_map                 P3P RANSAC of the frame's pixels against the
+//                          particle's own map, per particle in Sample().
+// `_single` keeps the best hypothesis only (the paper's ablation).
+//
+// Degenerate frames (item 6) never sample a garbage model: too few matches
+// or no supported model -> the constant-velocity prediction with the
+// covariance widened by degenerate_inflation; no parallax (the engine's
+// kLowParallax: standstill when the rotation is below standstill_rotation_deg,
+// else pure rotation) -> the rotation-only hypotheses with the translation the
+// particle's velocity predicts (zero at a standstill), sampled with a std of
+// max(standstill_sigma_translation, half that translation). At 1 px noise
+// a slow forward motion (a few cm a frame, points metres away) has no more
+// parallax than noise and is labelled pure_rotation too: then the
+// translation comes from the motion model, the rotation from the images.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rsslam/proposals/hypothesis_engine.h"
+#include "rsslam/proposals/monocular_scale.h"
+#include "rsslam/proposals/motion_proposals.h"
+
+namespace rsslam {
+
+struct RansacProposalOptions {
+  RelativePoseEngineOptions mono;  // 5-point engine
+  RansacOptions stereo;            // 3-point
+  RansacOptions p3p;               // per particle, against its map
+  MonocularScaleOptions scale;
+  bool multi_hypothesis = true;    // false: the best hypothesis only (`_single`)
+  // Hypothesis covariances are multiplied by this (variance), and floored
+  // per axis: the first-order covariance ignores the map's own error.
+  double covariance_scale = 1.0;
+  double min_sigma_translation = 0.002;  // m (mono: relative to the scale, times 1 m)
+  double min_sigma_rotation = 0.0005;    // rad
+  // Degenerate frames.
+  int min_correspondences = 8;
+  ConstantVelocityOptions fallback;  // too few matches / no model
+  double degenerate_inflation = 4.0;  // std multiplier of the fallback
+  // No parallax: the engine's min_parallax_deg is raised to this many
+  // pixel sigmas (at the focal length), since image noise alone gives a
+  // median parallax of about 1.7 sigma.
+  double min_parallax_sigmas = 2.5;
+  double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
+  double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
+  // p3p_map: a landmark counts with a relative depth std below this.
+  double p3p_max_relative_depth_sigma = 0.2;
+
+  RansacProposalOptions();  // sets per-engine defaults (e.g. threshold, max iterations)
+  bool IsValid(std::string* error) const;
+};
+
+// The per-frame figures of a RANSAC proposal, beyond ProposalStats.
+struct RansacProposalReport {
+  RansacReport ransac;  // the engine's own report
+  ProposalDegeneracy degeneracy = ProposalDegeneracy::kNone;
+  int correspondences = 0;
+  int hypotheses_used = 0;  // in the mixture sampled
+};
+
+// Monocular 5-point proposal.
+class RsMono5ptProposal : public Proposal {
+ public:
+  explicit RsMono5ptProposal(const RansacProposalOptions& options);
+  std::string name() const override;
+  void Prepare(const ProposalContext& context) override;
+  PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
+  ProposalStats stats() const override;
+  const RansacProposalReport& report() const { return report_; }
+  // The hypotheses of the last Prepare (camera 1 = previous frame).
+  const RansacResult<RelativePose>& hypotheses() const { return result_; }
+  // The mixture Sample draws from for `particle`, and its scale.
+  SE3GaussianMixture Density(const Particle& particle, ScaleEstimate* scale = nullptr) const;
+
+ private:
+  RansacProposalOptions options_;
+  ProposalContext context_;
+  RansacResult<RelativePose> result_;
+  ScaleRays scale_rays_;  // of the best hypothesis
+  MonocularScaleOptions scale_options_;  // sigma_angle of this frame
+  RansacProposalReport report_;
+};
+
+// Stereo 3-point proposal.
+class RsStereo3ptProposal : public Proposal {
+ public:
+  explicit RsStereo3ptProposal(const RansacProposalOptions& options);
+  std::string name() const override;
+  void Prepare(const ProposalContext& context) override;
+  PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
+  ProposalStats stats() const override;
+  const RansacProposalReport& report() const { return report_; }
+  const RansacResult<SE3>& hypotheses() const { return result_; }
+  SE3GaussianMixture Density(const Particle& particle) const;
+
+ private:
+  RansacProposalOptions options_;
+  ProposalContext context_;
+  RansacResult<SE3> result_;
+  RansacProposalReport report_;
+};
+
+// P3P against each particle's own map.
+class P3PMapProposal : public Proposal {
+ public:
+  explicit P3PMapProposal(const RansacProposalOptions& options);
+  std::string name() const override { return "p3p_map"; }
+  void Prepare(const ProposalContext& context) override;
+  PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
+  ProposalStats stats() const override;
+  // The mixture for `particle`: RANSAC seeded by `seed`, run on its map.
+  // *degeneracy, if given, says whether the fallback was used.
+  SE3GaussianMixture Density(const Particle& particle, uint64_t seed,
+                             ProposalDegeneracy* degeneracy = nullptr) const;
+
+ private:
+  RansacProposalOptions options_;
+  ProposalContext context_;
+  ProposalStats stats_;
+};
+
+}  // namespace rsslam

@@ -1,0 +1,422 @@
+#include "rsslam/proposals/estimators.h"
+
+#include <Eigen/SVD>
+#include <cassert>
+#include <cmath>
+#include <limits>
+#include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
+#include <opengv/absolute_pose/methods.hpp>
+#include <opengv/point_cloud/PointCloudAdapter.hpp>
+#include <opengv/point_cloud/methods.hpp>
+#include <opengv/relative_pose/CentralRelativeAdapter.hpp>
+#include <opengv/relative_pose/methods.hpp>
+
+#include "rsslam/core/errors.h"
+#include "rsslam/proposals/least_squares.h"
+
+namespace rsslam {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const double na = a.norm(), nb = b.norm();
+  if (na == 0 || nb == 0) return (na == nb) ? 0.0 : 180.0;
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg;
+}
+
+// Depths (d1, d2) with d1 f1 = d2 R f2 + t in least squares; false when the
+// rays are parallel.
+bool TriangulateDepths(const Eigen::Vector3d& f1, const Eigen::Vector3d& Rf2,
+                       const Eigen::Vector3d& t, double* d1, double* d2) {
+  const double ab = -f1.dot(Rf2) / (f1.norm() * Rf2.norm());
+  const Eigen::Vector3d a = f1.normalized(), b = -Rf2.normalized();
+  const double det = 1.0 - ab * ab;
+  if (det < 1e-12) return false;
+  const double at = a.dot(t), bt = b.dot(t);
+  *d1 = (at - ab * bt) / det;
+  *d2 = (bt - ab * at) / det;
+  return true;
+}
+
+void SE3Distance(const SE3& a, const SE3& b, double* rot_deg, double* trans_m) {
+  *rot_deg = RotationAngle(a.rotation().transpose() * b.rotation()) * kRadToDeg;
+  *trans_m = (a.translation() - b.translation()).norm();
+}
+
+Eigen::Matrix3d OrthonormalRotation(const Eigen::Matrix3d& R) { return ProjectToSO3(R); }
+
+}  // namespace
+
+Eigen::Matrix3d RelativePose::Essential() const { return Hat(t_1_2) * R_1_2; }
+
+const char* ToString(FivePointSolver solver) {
+  switch (solver) {
+    case FivePointSolver::kStewenius: return "stewenius";
+    case FivePointSolver::kNister: return "nister";
+  }
+  return "?";
+}
+
+FivePointSolver FivePointSolverFromString(const std::string& name) {
+  if (name == "stewenius") return FivePointSolver::kStewenius;
+  if (name == "nister") return FivePointSolver::kNister;
+  throw InputError("", 0, "unknown five-point solver '" + name + "' (known: stewenius, nister)");
+}
+
+// ---------------------------------------------------------------- 5-point
+
+FivePointEstimator::FivePointEstimator(const std::vector<Eigen::Vector3d>* bearings_1,
+                                       const std::vector<Eigen::Vector3d>* bearings_2,
+                                       double focal_px, FivePointSolver solver,
+                                       bool check_cheirality)
+    : f1_(bearings_1), f2_(bearings_2), focal_px_(focal_px), solver_(solver),
+      check_cheirality_(check_cheirality) {
+  assert(f1_->size() == f2_->size() && focal_px > 0);
+  x1_.resize(f1_->size());
+  x2_.resize(f2_->size());
+  for (size_t i = 0; i < f1_->size(); ++i) {
+    x1_[i] = (*f1_)[i].head<2>() / (*f1_)[i].z();
+    x2_[i] = (*f2_)[i].head<2>() / (*f2_)[i].z();
+  }
+}
+
+int FivePointEstimator::CountInFront(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                                     const std::vector<int>& indices) const {
+  int count = 0;
+  for (int i : indices) {
+    double d1, d2;
+    if (TriangulateDepths((*f1_)[i], R * (*f2_)[i], t, &d1, &d2) && d1 > 0 && d2 > 0) ++count;
+  }
+  return count;
+}
+
+void FivePointEstimator::Estimate(const std::vector<int>& sample,
+                                  std::vector<Model>* models) const {
+  opengv::bearingVectors_t b1, b2;
+  for (int i : sample) {
+    b1.push_back((*f1_)[i]);
+    b2.push_back((*f2_)[i]);
+  }
+  opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
+  std::vector<Eigen::Matrix3d> essentials;
+  if (solver_ == FivePointSolver::kStewenius) {
+    const opengv::complexEssentials_t complex = opengv::relative_pose::fivept_stewenius(adapter);
+    for (const auto& Ec : complex) {
+      // Complex roots are not motions; real ones come with a zero imaginary part.
+      if (Ec.imag().norm() > 1e-6 * Ec.real().norm()) continue;
+      essentials.push_back(Ec.real());
+    }
+  } else {
+    for (const auto& E : opengv::relative_pose::fivept_nister(adapter)) essentials.push_back(E);
+  }
+  const Eigen::Matrix3d W = (Eigen::Matrix3d() << 0, -1, 0, 1, 0, 0, 0, 0, 1).finished();
+  std::vector<int> all(sample.size());
+  for (size_t k = 0; k < sample.size(); ++k) all[k] = sample[k];
+  for (const Eigen::Matrix3d& E : essentials) {
+    if (!E.allFinite() || E.norm() == 0) continue;
+    // E = [t]x R: the four (R, t) of Hartley & Zisserman Result 9.19.
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(E, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
+    if (U.determinant() < 0) U.col(2) *= -1;
+    if (V.determinant() < 0) V.col(2) *= -1;
+    const Eigen::Matrix3d Ra = U * W * V.transpose(), Rb = U * W.transpose() * V.transpose();
+    const Eigen::Vector3d t = U.col(2);
+    const Eigen::Matrix3d Rs[4] = {Ra, Ra, Rb, Rb};
+    const Eigen::Vector3d ts[4] = {t, -t, t, -t};
+    int best = -1, best_count = 0;
+    for (int c = 0; c < 4; ++c) {
+      const int count = CountInFront(Rs[c], ts[c], all);
+      if (count > best_count) {
+        best_count = count;
+        best = c;
+      }
+    }
+    if (best < 0) continue;
+    RelativePose m;
+    m.R_1_2 = Rs[best];
+    m.t_1_2 = ts[best].normalized();
+    models->push_back(m);
+  }
+}
+
+double FivePointEstimator::SampsonResidual(const Eigen::Matrix3d& E, int i) const {
+  const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
+  const Eigen::Vector3d Ex2 = E * x2, Etx1 = E.transpose() * x1;
+  const double num = x1.dot(Ex2);
+  const double den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+  if (den <= 0) return kInf;
+  return focal_px_ * num / std::sqrt(den);
+}
+
+double FivePointEstimator::SquaredError(const Model& m, int i) const {
+  std::vector<double> e(NumData());
+  SquaredErrors(m, kInf, &e);
+  return e[i];
+}
+
+void FivePointEstimator::SquaredErrors(const Model& m, double max_error,
+                                       std::vector<double>* errors) const {
+  const Eigen::Matrix3d E = m.Essential();
+  const int n = NumData();
+  errors->resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double r = SampsonResidual(E, i);
+    (*errors)[i] = r * r;
+    // The cheirality test only where it can change the verdict.
+    if (check_cheirality_ && (*errors)[i] < max_error && !InFrontOrFar(m, i)) (*errors)[i] = kInf;
+  }
+}
+
+bool FivePointEstimator::InFrontOrFar(const Model& m, int i) const {
+  const Eigen::Vector3d Rf2 = m.R_1_2 * (*f2_)[i];
+  // A point with under one pixel of parallax fits any translation direction.
+  if (AngleDeg((*f1_)[i], Rf2) < kRadToDeg / focal_px_) return true;
+  double d1, d2;
+  return TriangulateDepths((*f1_)[i], Rf2, m.t_1_2, &d1, &d2) && d1 > 0 && d2 > 0;
+}
+
+bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
+                                int max_iterations, Model* m, Eigen::MatrixXd* covariance) const {
+  if (static_cast<int>(inliers.size()) < kMinNumSamples) return false;
+  Eigen::Matrix3d R = m->R_1_2;
+  Eigen::Vector3d t = m->t_1_2.normalized();
+  Eigen::Matrix<double, 3, 2> B = TangentBasisS2(t);
+  auto moved = [&](const Eigen::VectorXd& d, Eigen::Matrix3d* Rn, Eigen::Vector3d* tn) {
+    *Rn = R * ExpSO3(d.tail<3>());
+    *tn = (t + B * d.head<2>()).normalized();
+  };
+  LeastSquaresProblem problem;
+  problem.dim = 5;
+  problem.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    Eigen::Matrix3d Rn;
+    Eigen::Vector3d tn;
+    moved(d, &Rn, &tn);
+    const Eigen::Matrix3d E = Hat(tn) * Rn;
+    r->resize(inliers.size());
+    for (size_t k = 0; k < inliers.size(); ++k) {
+      const double v = SampsonResidual(E, inliers[k]);
+      (*r)[k] = std::isfinite(v) ? v : 0.0;
+    }
+  };
+  problem.apply = [&](const Eigen::VectorXd& d) {
+    moved(d, &R, &t);
+    R = OrthonormalRotation(R);
+    B = TangentBasisS2(t);
+  };
+  const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
+  if (!R.allFinite() || !t.allFinite()) return false;
+  m->R_1_2 = R;
+  m->t_1_2 = t;
+  return s.success;
+}
+
+void FivePointEstimator::Distance(const Model& a, const Model& b, double* rot_deg,
+                                  double* trans_deg) const {
+  *rot_deg = RotationAngle(a.R_1_2.transpose() * b.R_1_2) * kRadToDeg;
+  *trans_deg = AngleDeg(a.t_1_2, b.t_1_2);
+}
+
+// ---------------------------------------------------------- rotation only
+
+RotationOnlyEstimator::RotationOnlyEstimator(const std::vector<Eigen::Vector3d>* bearings_1,
+                                             const std::vector<Eigen::Vector3d>* bearings_2,
+                                             double focal_px)
+    : f1_(bearings_1), f2_(bearings_2), focal_px_(focal_px) {}
+
+void RotationOnlyEstimator::Estimate(const std::vector<int>& sample,
+                                     std::vector<Model>* models) const {
+  opengv::bearingVectors_t b1, b2;
+  for (int i : sample) {
+    b1.push_back((*f1_)[i]);
+    b2.push_back((*f2_)[i]);
+  }
+  opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
+  const Eigen::Matrix3d R = opengv::relative_pose::twopt_rotationOnly(adapter, 0, 1);
+  if (R.allFinite() && IsRotation(R, 1e-6)) models->push_back(R);
+}
+
+Eigen::Vector2d RotationOnlyEstimator::Residual(const Eigen::Matrix3d& R_1_2, int i) const {
+  const Eigen::Vector3d p = R_1_2 * (*f2_)[i];
+  const Eigen::Vector3d& f1 = (*f1_)[i];
+  if (p.z() <= 0) return Eigen::Vector2d::Constant(kInf);
+  return focal_px_ * (p.head<2>() / p.z() - f1.head<2>() / f1.z());
+}
+
+double RotationOnlyEstimator::SquaredError(const Model& R_1_2, int i) const {
+  return Residual(R_1_2, i).squaredNorm();
+}
+
+void RotationOnlyEstimator::SquaredErrors(const Model& R_1_2, double,
+                                          std::vector<double>* e) const {
+  e->resize(NumData());
+  for (int i = 0; i < NumData(); ++i) (*e)[i] = SquaredError(R_1_2, i);
+}
+
+bool RotationOnlyEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
+                                   int max_iterations, Model* m,
+                                   Eigen::MatrixXd* covariance) const {
+  if (static_cast<int>(inliers.size()) < kMinNumSamples) return false;
+  Eigen::Matrix3d R = *m;
+  LeastSquaresProblem problem;
+  problem.dim = 3;
+  problem.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    const Eigen::Matrix3d Rn = R * ExpSO3(d);
+    r->resize(2 * inliers.size());
+    for (size_t k = 0; k < inliers.size(); ++k) {
+      const Eigen::Vector2d e = Residual(Rn, inliers[k]);
+      r->segment<2>(2 * k) = e.allFinite() ? e : Eigen::Vector2d::Zero();
+    }
+  };
+  problem.apply = [&](const Eigen::VectorXd& d) { R = ProjectToSO3(R * ExpSO3(d)); };
+  const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
+  *m = R;
+  return s.success;
+}
+
+void RotationOnlyEstimator::Distance(const Model& a, const Model& b, double* rot_deg,
+                                     double* trans) const {
+  *rot_deg = RotationAngle(a.transpose() * b) * kRadToDeg;
+  *trans = 0;
+}
+
+// ------------------------------------------------------- stereo 3-point
+
+StereoThreePointEstimator::StereoThreePointEstimator(const std::vector<Eigen::Vector3d>* points_1,
+                                                     const std::vector<Eigen::Vector3d>* points_2,
+                                                     const std::vector<Eigen::Vector3d>* z_2,
+                                                     const StereoRig& rig)
+    : p1_(points_1), p2_(points_2), z2_(z_2), rig_(rig) {
+  assert(p1_->size() == p2_->size() && p1_->size() == z2_->size());
+}
+
+void StereoThreePointEstimator::Estimate(const std::vector<int>& sample,
+                                         std::vector<Model>* models) const {
+  opengv::points_t a, b;
+  for (int i : sample) {
+    a.push_back((*p1_)[i]);
+    b.push_back((*p2_)[i]);
+  }
+  opengv::point_cloud::PointCloudAdapter adapter(a, b);
+  const opengv::transformation_t T = opengv::point_cloud::threept_arun(adapter);
+  if (!T.allFinite() || !IsRotation(T.leftCols<3>(), 1e-6)) return;
+  models->push_back(SE3(T.leftCols<3>(), T.col(3)));
+}
+
+double StereoThreePointEstimator::SquaredError(const Model& T_1_2, int i) const {
+  const Eigen::Vector3d p_2 = T_1_2.Inverse() * (*p1_)[i];
+  if (p_2.z() <= 1e-6) return kInf;
+  return (rig_.Project(p_2) - (*z2_)[i]).squaredNorm();
+}
+
+void StereoThreePointEstimator::SquaredErrors(const Model& T_1_2, double,
+                                              std::vector<double>* e) const {
+  const SE3 T_2_1 = T_1_2.Inverse();
+  e->resize(NumData());
+  for (int i = 0; i < NumData(); ++i) {
+    const Eigen::Vector3d p_2 = T_2_1 * (*p1_)[i];
+    (*e)[i] = p_2.z() <= 1e-6 ? kInf : (rig_.Project(p_2) - (*z2_)[i]).squaredNorm();
+  }
+}
+
+bool StereoThreePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
+                                       int max_iterations, Model* m,
+                                       Eigen::MatrixXd* covariance) const {
+  if (static_cast<int>(inliers.size()) < kMinNumSamples) return false;
+  SE3 T = *m;
+  LeastSquaresProblem problem;
+  problem.dim = 6;
+  problem.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    const SE3 T_2_1 = (T * SE3::Exp(d)).Inverse();
+    r->resize(3 * inliers.size());
+    for (size_t k = 0; k < inliers.size(); ++k) {
+      const Eigen::Vector3d p_2 = T_2_1 * (*p1_)[inliers[k]];
+      r->segment<3>(3 * k) = p_2.z() > 1e-6 ? Eigen::Vector3d(rig_.Project(p_2) - (*z2_)[inliers[k]])
+                                            : Eigen::Vector3d::Zero();
+    }
+  };
+  problem.apply = [&](const Eigen::VectorXd& d) {
+    T = T * SE3::Exp(d);
+    T.Normalize();
+  };
+  const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
+  *m = T;
+  return s.success;
+}
+
+void StereoThreePointEstimator::Distance(const Model& a, const Model& b, double* rot_deg,
+                                         double* trans_m) const {
+  SE3Distance(a, b, rot_deg, trans_m);
+}
+
+// ------------------------------------------------------------------ P3P
+
+P3PEstimator::P3PEstimator(const std::vector<Eigen::Vector3d>* points_w,
+                           const std::vector<Eigen::Vector2d>* uv, const PinholeCamera& camera)
+    : p_w_(points_w), uv_(uv), camera_(camera) {
+  assert(p_w_->size() == uv_->size());
+  bearings_.reserve(uv_->size());
+  for (const auto& x : *uv_) bearings_.push_back(camera_.Bearing(x));
+}
+
+void P3PEstimator::Estimate(const std::vector<int>& sample, std::vector<Model>* models) const {
+  opengv::bearingVectors_t f;
+  opengv::points_t p;
+  for (int i : sample) {
+    f.push_back(bearings_[i]);
+    p.push_back((*p_w_)[i]);
+  }
+  opengv::absolute_pose::CentralAbsoluteAdapter adapter(f, p);
+  for (const auto& T : opengv::absolute_pose::p3p_kneip(adapter, 0, 1, 2)) {
+    if (!T.allFinite() || !IsRotation(T.leftCols<3>(), 1e-6)) continue;
+    models->push_back(SE3(T.leftCols<3>(), T.col(3)));
+  }
+}
+
+double P3PEstimator::SquaredError(const Model& T_w_c, int i) const {
+  const Eigen::Vector3d p_c = T_w_c.Inverse() * (*p_w_)[i];
+  if (p_c.z() <= 1e-6) return kInf;
+  return (camera_.Project(p_c) - (*uv_)[i]).squaredNorm();
+}
+
+void P3PEstimator::SquaredErrors(const Model& T_w_c, double, std::vector<double>* e) const {
+  const SE3 T_c_w = T_w_c.Inverse();
+  e->resize(NumData());
+  for (int i = 0; i < NumData(); ++i) {
+    const Eigen::Vector3d p_c = T_c_w * (*p_w_)[i];
+    (*e)[i] = p_c.z() <= 1e-6 ? kInf : (camera_.Project(p_c) - (*uv_)[i]).squaredNorm();
+  }
+}
+
+bool P3PEstimator::Refine(const std::vector<int>& inliers, double sigma_px, int max_iterations,
+                          Model* m, Eigen::MatrixXd* covariance) const {
+  if (static_cast<int>(inliers.size()) < kMinNumSamples) return false;
+  SE3 T = *m;
+  LeastSquaresProblem problem;
+  problem.dim = 6;
+  problem.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    const SE3 T_c_w = (T * SE3::Exp(d)).Inverse();
+    r->resize(2 * inliers.size());
+    for (size_t k = 0; k < inliers.size(); ++k) {
+      const Eigen::Vector3d p_c = T_c_w * (*p_w_)[inliers[k]];
+      r->segment<2>(2 * k) = p_c.z() > 1e-6
+                                 ? Eigen::Vector2d(camera_.Project(p_c) - (*uv_)[inliers[k]])
+                                 : Eigen::Vector2d::Zero();
+    }
+  };
+  problem.apply = [&](const Eigen::VectorXd& d) {
+    T = T * SE3::Exp(d);
+    T.Normalize();
+  };
+  const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
+  *m = T;
+  return s.success;
+}
+
+void P3PEstimator::Distance(const Model& a, const Model& b, double* rot_deg,
+                            double* trans_m) const {
+  SE3Distance(a, b, rot_deg, trans_m);
+}
+
+}  // namespace rsslam

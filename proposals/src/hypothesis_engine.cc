@@ -1,0 +1,85 @@
+#include "rsslam/proposals/hypothesis_engine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace rsslam {
+
+bool RelativePoseEngineOptions::IsValid(std::string* error) const {
+  if (!ransac.IsValid(error)) return false;
+  if (!(min_parallax_deg >= 0) || !(rotation_support_ratio > 0 && rotation_support_ratio <= 1)) {
+    if (error) *error = "min_parallax_deg must be >= 0, rotation_support_ratio in (0, 1]";
+    return false;
+  }
+  return true;
+}
+
+double MedianParallaxDeg(const std::vector<Eigen::Vector3d>& f1,
+                         const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
+                         const std::vector<int>& indices) {
+  if (indices.empty()) return 0.0;
+  std::vector<double> angles;
+  angles.reserve(indices.size());
+  for (int i : indices) {
+    const Eigen::Vector3d a = f1[i], b = R_1_2 * f2[i];
+    angles.push_back(std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI);
+  }
+  auto mid = angles.begin() + angles.size() / 2;
+  std::nth_element(angles.begin(), mid, angles.end());
+  return *mid;
+}
+
+RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3d>& f1,
+                                                const std::vector<Eigen::Vector3d>& f2,
+                                                double focal_px,
+                                                const RelativePoseEngineOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const FivePointEstimator five(&f1, &f2, focal_px, options.solver, options.check_cheirality);
+  RansacResult<RelativePose> result = RunRansac(five, options.ransac);
+  if (!result.report.success) return result;
+  // Degenerate motion: sample rotations instead of garbage essential matrices.
+  // Only a rotation with rotation_support_ratio of the inliers matters, so the
+  // iterations are bounded by the formula at that inlier ratio.
+  const RotationOnlyEstimator rotation(&f1, &f2, focal_px);
+  RansacOptions rotation_options = options.ransac;
+  rotation_options.min_translation_diff = 1.0;  // rotation-only models have no translation
+  const double needed_ratio = options.rotation_support_ratio * result.report.inlier_ratio;
+  rotation_options.max_iterations =
+      RansacIterations(options.ransac.confidence, 1.0 - needed_ratio,
+                       RotationOnlyEstimator::kMinNumSamples, 1, options.ransac.max_iterations);
+  rotation_options.min_iterations = std::min(rotation_options.min_iterations,
+                                             rotation_options.max_iterations);
+  const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, rotation_options);
+  if (!rot.report.success) return result;
+  const double parallax =
+      MedianParallaxDeg(f1, f2, result.best().model.R_1_2, result.best().inliers);
+  const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
+  if (parallax >= options.min_parallax_deg && support < options.rotation_support_ratio)
+    return result;
+  RansacResult<RelativePose> out;
+  out.report = rot.report;
+  out.report.iterations += result.report.iterations;
+  out.report.second_iterations += result.report.second_iterations;
+  out.report.models_evaluated += result.report.models_evaluated;
+  out.report.degeneracy = RansacDegeneracy::kLowParallax;
+  out.report.degeneracy_reason = "median parallax " + std::to_string(parallax) +
+                                 " deg, a rotation keeps " + std::to_string(support) +
+                                 " of the essential matrix's inliers";
+  for (const auto& h : rot.hypotheses) {
+    Hypothesis<RelativePose> r;
+    r.model.R_1_2 = h.model;
+    r.model.t_1_2.setZero();
+    r.inliers = h.inliers;
+    r.score = h.score;
+    r.weight = h.weight;
+    r.covariance = h.covariance;
+    r.from_second_ransac = h.from_second_ransac;
+    out.hypotheses.push_back(std::move(r));
+  }
+  out.report.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace rsslam

@@ -1,0 +1,99 @@
+#include "rsslam/proposals/least_squares.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace rsslam {
+namespace {
+
+// Forward differences: half the residual evaluations of central ones, and
+// an O(h) error far below the noise for Gauss-Newton steps and covariances.
+void NumericJacobian(const LeastSquaresProblem& p, const Eigen::VectorXd& r0, Eigen::MatrixXd* J) {
+  const double h = 1e-7;
+  J->resize(r0.size(), p.dim);
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(p.dim), rp;
+  for (int k = 0; k < p.dim; ++k) {
+    d[k] = h;
+    p.residuals(d, &rp);
+    d[k] = 0;
+    J->col(k) = (rp - r0) / h;
+  }
+}
+
+}  // namespace
+
+LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iterations,
+                                      double sigma, Eigen::MatrixXd* covariance) {
+  LeastSquaresSummary summary;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(p.dim);
+  Eigen::VectorXd r;
+  p.residuals(zero, &r);
+  double cost = 0.5 * r.squaredNorm();
+  summary.initial_cost = cost;
+  Eigen::MatrixXd J;
+  double lambda = -1;
+  bool recompute = true;
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  for (int it = 0; it < max_iterations; ++it) {
+    if (recompute) {
+      NumericJacobian(p, r, &J);
+      H = J.transpose() * J;
+      g = J.transpose() * r;
+      if (lambda < 0) lambda = 1e-4 * std::max(1e-12, H.diagonal().maxCoeff());
+      recompute = false;
+    }
+    Eigen::MatrixXd A = H;
+    A.diagonal().array() += lambda;
+    const Eigen::VectorXd step = A.ldlt().solve(-g);
+    if (!step.allFinite()) break;
+    Eigen::VectorXd r_new;
+    p.residuals(step, &r_new);
+    const double new_cost = 0.5 * r_new.squaredNorm();
+    ++summary.iterations;
+    if (new_cost < cost) {
+      p.apply(step);
+      const double gain = cost - new_cost;
+      r = r_new;
+      cost = new_cost;
+      lambda = std::max(lambda / 10, 1e-12);
+      recompute = true;
+      if (gain < 1e-10 * cost || step.norm() < 1e-10) break;  // converged for our purposes
+    } else {
+      lambda *= 10;
+      if (lambda > 1e12) break;
+    }
+  }
+  summary.final_cost = cost;
+  summary.success = true;
+  if (covariance) {
+    NumericJacobian(p, r, &J);
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(JtJ);
+    if (lu.rank() < p.dim) {
+      summary.success = false;
+      covariance->setConstant(p.dim, p.dim, std::numeric_limits<double>::quiet_NaN());
+    } else {
+      *covariance = sigma * sigma * lu.inverse();
+    }
+  }
+  return summary;
+}
+
+Eigen::Matrix<double, 3, 2> TangentBasisS2(const Eigen::Vector3d& v) {
+  // Start from the axis least aligned with v, Gram-Schmidt.
+  Eigen::Vector3d a = Eigen::Vector3d::Unit(0);
+  Eigen::Vector3d av = v.cwiseAbs();
+  if (av.y() <= av.x() && av.y() <= av.z()) a = Eigen::Vector3d::Unit(1);
+  else if (av.z() <= av.x() && av.z() <= av.y()) a = Eigen::Vector3d::Unit(2);
+  Eigen::Matrix<double, 3, 2> B;
+  B.col(0) = (a - a.dot(v) * v).normalized();
+  B.col(1) = v.cross(B.col(0));
+  return B;
+}
+
+}  // namespace rsslam

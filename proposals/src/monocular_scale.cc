@@ -1,0 +1,128 @@
+#include "rsslam/proposals/monocular_scale.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rsslam {
+
+bool MonocularScaleOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* msg) {
+    if (error) *error = msg;
+    return false;
+  };
+  if (!(initial_baseline > 0)) return fail("scale: initial_baseline must be positive (m)");
+  if (min_points < 1) return fail("scale: min_points must be at least 1");
+  if (!(max_relative_depth_sigma > 0)) return fail("scale: max_relative_depth_sigma must be positive");
+  if (!(sigma_angle > 0)) return fail("scale: sigma_angle must be positive (rad)");
+  if (!(min_relative_sigma > 0) || !(fallback_relative_sigma > 0))
+    return fail("scale: min_relative_sigma and fallback_relative_sigma must be positive");
+  return true;
+}
+
+const char* ToString(ScaleSource source) {
+  switch (source) {
+    case ScaleSource::kMap: return "map";
+    case ScaleSource::kVelocity: return "velocity";
+    case ScaleSource::kInitialBaseline: return "initial_baseline";
+  }
+  return "?";
+}
+
+ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
+                        const std::vector<int64_t>& track_ids, const Eigen::Matrix3d& R_1_2,
+                        const Eigen::Vector3d& t_1_2, const std::vector<int>& indices) {
+  ScaleRays rays;
+  rays.t_1_2 = t_1_2.normalized();
+  for (int i : indices) {
+    rays.track_ids.push_back(track_ids[i]);
+    rays.bearings_1.push_back(f1[i].normalized());
+    rays.rays_2.push_back((R_1_2 * f2[i]).normalized());
+  }
+  return rays;
+}
+
+namespace {
+
+// Weighted median: the smallest value whose cumulative weight reaches half.
+double WeightedMedian(std::vector<std::pair<double, double>> vw) {
+  std::sort(vw.begin(), vw.end());
+  double total = 0;
+  for (const auto& p : vw) total += p.second;
+  double acc = 0;
+  for (const auto& p : vw) {
+    acc += p.second;
+    if (acc >= 0.5 * total) return p.first;
+  }
+  return vw.back().first;
+}
+
+}  // namespace
+
+ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& rays,
+                                    double dt, const MonocularScaleOptions& options) {
+  const SE3 T_c_w = particle.T_w_c.Inverse();
+  const Eigen::Vector3d centre_w = particle.T_w_c.translation();
+  const Eigen::Vector3d& t = rays.t_1_2;
+  // A map point must lie along the bearing it was matched with (3 deg):
+  // otherwise the association, not the depth, is wrong.
+  const double cos_max = std::cos(3.0 * M_PI / 180.0);
+  std::vector<std::pair<double, double>> scales;  // (s_i, weight)
+  double weight_sum = 0;
+  for (size_t k = 0; k < rays.track_ids.size(); ++k) {
+    const Landmark* l = particle.map.Find(rays.track_ids[k]);
+    if (!l) continue;
+    double relative_sigma;
+    if (l->kind == LandmarkKind::kInverseDepth) {
+      const double rho = l->x[2];
+      if (!(rho > 0)) continue;
+      relative_sigma = std::sqrt(std::max(l->P(2, 2), 0.0)) / rho;
+    } else {
+      const Eigen::Vector3d ray = l->x - centre_w;
+      const double n = ray.norm();
+      if (!(n > 0)) continue;
+      const Eigen::Vector3d r = ray / n;
+      relative_sigma = std::sqrt(std::max(r.dot(l->P * r), 0.0)) / n;
+    }
+    if (!(relative_sigma < options.max_relative_depth_sigma)) continue;
+    const Eigen::Vector3d X = T_c_w * l->PointWorld();
+    const double distance = X.norm();
+    if (!(distance > 0) || X.dot(rays.bearings_1[k]) < cos_max * distance) continue;
+    const Eigen::Vector3d& b = rays.rays_2[k];
+    const Eigen::Vector3d txb = t.cross(b);
+    const double n2 = txb.squaredNorm();
+    if (!(n2 > 1e-12)) continue;
+    const double s_i = X.cross(b).dot(txb) / n2;
+    // 1 / var(s_i): the angular noise over the lever |t x b|, and the map's
+    // own depth error (which scales s_i alike).
+    const double var = distance * distance * options.sigma_angle * options.sigma_angle / n2 +
+                       relative_sigma * relative_sigma * s_i * s_i;
+    if (!(var > 0) || !std::isfinite(s_i)) continue;
+    scales.emplace_back(s_i, 1.0 / var);
+    weight_sum += 1.0 / var;
+  }
+  ScaleEstimate e;
+  e.num_points = static_cast<int>(scales.size());
+  if (e.num_points >= options.min_points) {
+    e.scale = WeightedMedian(scales);
+    // Robust std of the weighted median: 1.4826 times the weighted MAD of the
+    // normalised residuals over sqrt(sum of weights).
+    std::vector<std::pair<double, double>> dev;
+    for (const auto& [s_i, w] : scales) dev.emplace_back(std::abs(s_i - e.scale) * std::sqrt(w), w);
+    const double mad = 1.4826 * WeightedMedian(dev);
+    e.sigma = std::max(options.min_relative_sigma * std::abs(e.scale), mad / std::sqrt(weight_sum));
+    e.source = ScaleSource::kMap;
+    if (e.scale > 0 && std::isfinite(e.scale)) return e;
+  }
+  const double speed = particle.velocity.head<3>().norm() * dt;
+  if (speed > 1e-6 && std::isfinite(speed)) {
+    e.scale = speed;
+    e.source = ScaleSource::kVelocity;
+  } else {
+    e.scale = options.initial_baseline;
+    e.source = ScaleSource::kInitialBaseline;
+  }
+  e.sigma = options.fallback_relative_sigma * e.scale;
+  return e;
+}
+
+}  // namespace rsslam

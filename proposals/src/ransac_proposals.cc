@@ -1,0 +1,400 @@
+#include "rsslam/proposals/ransac_proposals.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "rsslam/proposals/least_squares.h"
+
+namespace rsslam {
+
+RansacProposalOptions::RansacProposalOptions() {
+  // Inlier thresholds at about the 95% chi-square quantile for 1 px noise:
+  // Sampson distance 1 dof (2 px), stereo reprojection 3 dof (sqrt(7.8)),
+  // P3P reprojection 2 dof (sqrt(6.0)).
+  mono.ransac.threshold_px = 2.0;
+  mono.ransac.max_iterations = 1000;
+  stereo.threshold_px = 2.8;
+  stereo.max_iterations = 500;
+  p3p.threshold_px = 2.5;
+  p3p.max_iterations = 200;  // per particle
+  p3p.second_ransac = false;
+  p3p.max_hypotheses = 4;
+}
+
+bool RansacProposalOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* msg) {
+    if (error) *error = msg;
+    return false;
+  };
+  if (!mono.IsValid(error) || !stereo.IsValid(error) || !p3p.IsValid(error)) return false;
+  if (!scale.IsValid(error) || !fallback.IsValid(error)) return false;
+  if (!(covariance_scale > 0)) return fail("ransac proposal: covariance_scale must be positive");
+  if (!(min_sigma_translation > 0) || !(min_sigma_rotation > 0))
+    return fail("ransac proposal: min_sigma_translation and min_sigma_rotation must be positive");
+  if (min_correspondences < 3) return fail("ransac proposal: min_correspondences must be at least 3");
+  if (!(degenerate_inflation >= 1)) return fail("ransac proposal: degenerate_inflation must be >= 1");
+  if (!(min_parallax_sigmas >= 0)) return fail("ransac proposal: min_parallax_sigmas must be >= 0");
+  if (!(standstill_rotation_deg >= 0) || !(standstill_sigma_translation > 0))
+    return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
+  if (!(p3p_max_relative_depth_sigma > 0))
+    return fail("ransac proposal: p3p_max_relative_depth_sigma must be positive");
+  return true;
+}
+
+namespace {
+
+uint64_t PrepareSeed(const ProposalContext& context) {
+  CounterRng rng(context.seed, static_cast<uint64_t>(context.step), 0, RngStream::kProposalPrepare);
+  return rng.NextU64();
+}
+
+Vector6d FloorStd(const RansacProposalOptions& o, double translation_unit = 1.0) {
+  Vector6d f;
+  f << Eigen::Vector3d::Constant(o.min_sigma_translation * translation_unit),
+      Eigen::Vector3d::Constant(o.min_sigma_rotation);
+  return f;
+}
+
+// Too few matches or no supported model: the constant-velocity prediction,
+// sampled wider (issue 5, item 6).
+SE3GaussianMixture Fallback(const Particle& particle, const RansacProposalOptions& o, double dt) {
+  SE3GaussianMixture q;
+  const double k = o.degenerate_inflation * o.degenerate_inflation;
+  q.Add(PredictConstantVelocity(particle, dt), k * ConstantVelocityCovariance(o.fallback, dt), 1.0);
+  return q;
+}
+
+PoseSample SampleFrom(const SE3GaussianMixture& q, CounterRng& rng) {
+  PoseSample s;
+  s.T_w_c = q.Sample(rng);
+  s.log_q = q.LogDensity(s.T_w_c);
+  return s;
+}
+
+ProposalStats MakeStats(const RansacProposalReport& r) {
+  ProposalStats s;
+  s.num_hypotheses = r.hypotheses_used;
+  s.inlier_ratio = r.ransac.inlier_ratio;
+  if (r.degeneracy != ProposalDegeneracy::kNone) s.degeneracy = ToString(r.degeneracy);
+  return s;
+}
+
+ProposalDegeneracy FromRansac(const RansacReport& report) {
+  return report.degeneracy == RansacDegeneracy::kTooFewCorrespondences
+             ? ProposalDegeneracy::kTooFewMatches
+             : ProposalDegeneracy::kLowInlierRatio;
+}
+
+bool IsFailure(ProposalDegeneracy d) {
+  return d == ProposalDegeneracy::kTooFewMatches || d == ProposalDegeneracy::kLowInlierRatio;
+}
+
+template <class Model>
+size_t NumUsed(const RansacResult<Model>& r, bool multi) {
+  return multi ? r.hypotheses.size() : std::min<size_t>(1, r.hypotheses.size());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Monocular 5-point.
+
+RsMono5ptProposal::RsMono5ptProposal(const RansacProposalOptions& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+std::string RsMono5ptProposal::name() const {
+  return options_.multi_hypothesis ? "rs_mono_5pt" : "rs_mono_5pt_single";
+}
+
+ProposalStats RsMono5ptProposal::stats() const { return MakeStats(report_); }
+
+void RsMono5ptProposal::Prepare(const ProposalContext& context) {
+  context_ = context;
+  report_ = RansacProposalReport();
+  result_ = RansacResult<RelativePose>();
+  scale_rays_ = ScaleRays();
+
+  // Correspondences: features tracked from the previous frame (by track id).
+  std::unordered_map<int64_t, size_t> previous;
+  for (size_t k = 0; k < context.previous_frame->features.size(); ++k)
+    previous.emplace(context.previous_frame->features[k].track_id, k);
+  std::vector<Eigen::Vector3d> f1, f2;
+  std::vector<int64_t> ids;
+  for (const Feature& f : context.frame->features) {
+    const auto it = previous.find(f.track_id);
+    if (it == previous.end()) continue;
+    f1.push_back(context.previous_frame->features[it->second].bearing);
+    f2.push_back(f.bearing);
+    ids.push_back(f.track_id);
+  }
+  report_.correspondences = static_cast<int>(f1.size());
+  if (static_cast<int>(f1.size()) < std::max(options_.min_correspondences, FivePointEstimator::kMinNumSamples)) {
+    report_.degeneracy = ProposalDegeneracy::kTooFewMatches;
+    report_.ransac.num_data = report_.correspondences;
+    return;
+  }
+  RelativePoseEngineOptions engine = options_.mono;
+  engine.ransac.seed = PrepareSeed(context);
+  if (context.frame->pixel_sigma > 0) engine.ransac.sigma_px = context.frame->pixel_sigma;
+  const double focal = context.sensor->camera.fx;
+  engine.min_parallax_deg = std::max(engine.min_parallax_deg,
+                                     options_.min_parallax_sigmas * engine.ransac.sigma_px / focal * 180.0 / M_PI);
+  scale_options_ = options_.scale;
+  scale_options_.sigma_angle = engine.ransac.sigma_px / focal;
+  result_ = EstimateRelativePose(f1, f2, focal, engine);
+  report_.ransac = result_.report;
+  if (!result_.report.success || result_.hypotheses.empty()) {
+    report_.degeneracy = FromRansac(result_.report);
+    result_.hypotheses.clear();
+    return;
+  }
+  if (result_.report.degeneracy != RansacDegeneracy::kLowParallax) {
+    // The engine measures parallax with the essential matrix's rotation,
+    // which under a pure rotation is itself fitted to noise; measure it
+    // again with a rotation-only model (threshold scaled from 1 to 2 dof,
+    // sqrt(5.99 / 3.84)) over the essential matrix's inliers.
+    const RotationOnlyEstimator rotation(&f1, &f2, focal);
+    RansacOptions ro = engine.ransac;
+    ro.threshold_px *= std::sqrt(5.99 / 3.84);
+    ro.min_translation_diff = 1.0;
+    ro.max_iterations = std::min(ro.max_iterations, 200);
+    const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
+    if (rot.report.success && !rot.hypotheses.empty() &&
+        MedianParallaxDeg(f1, f2, rot.best().model, result_.best().inliers) < engine.min_parallax_deg) {
+      RansacResult<RelativePose> degenerate;
+      degenerate.report = rot.report;
+      degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
+      degenerate.report.degeneracy_reason = "rotation-only median parallax below " +
+                                            std::to_string(engine.min_parallax_deg) + " deg";
+      for (const auto& h : rot.hypotheses) {
+        Hypothesis<RelativePose> r;
+        r.model.R_1_2 = h.model;
+        r.model.t_1_2.setZero();
+        r.inliers = h.inliers;
+        r.score = h.score;
+        r.weight = h.weight;
+        r.covariance = h.covariance;
+        degenerate.hypotheses.push_back(std::move(r));
+      }
+      result_ = std::move(degenerate);
+      report_.ransac = result_.report;
+    }
+  }
+  report_.hypotheses_used = static_cast<int>(NumUsed(result_, options_.multi_hypothesis));
+  if (result_.report.degeneracy == RansacDegeneracy::kLowParallax) {
+    const double angle_deg = RotationAngle(result_.best().model.R_1_2) * 180.0 / M_PI;
+    report_.degeneracy = angle_deg < options_.standstill_rotation_deg ? ProposalDegeneracy::kStandstill
+                                                                      : ProposalDegeneracy::kPureRotation;
+    return;
+  }
+  // The scale of every hypothesis comes from the best one's triangulation:
+  // the alternatives differ from it by noise only.
+  scale_rays_ = MakeScaleRays(f1, f2, ids, result_.best().model.R_1_2, result_.best().model.t_1_2,
+                              result_.best().inliers);
+}
+
+SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEstimate* scale_out) const {
+  const double dt = context_.dt;
+  if (IsFailure(report_.degeneracy) || result_.hypotheses.empty())
+    return Fallback(particle, options_, dt);
+  const size_t used = NumUsed(result_, options_.multi_hypothesis);
+  SE3GaussianMixture q;
+  const bool no_parallax = report_.degeneracy == ProposalDegeneracy::kStandstill ||
+                           report_.degeneracy == ProposalDegeneracy::kPureRotation;
+  if (no_parallax) {
+    // Rotation-only hypotheses; the translation, which the images do not
+    // show, from the particle's velocity (zero at a standstill), sampled
+    // with at least half its length as std.
+    const SE3 T_cv = SE3::Exp(particle.velocity * dt);
+    const double sigma_t = std::max(options_.standstill_sigma_translation, 0.5 * T_cv.translation().norm());
+    for (size_t k = 0; k < used; ++k) {
+      const auto& h = result_.hypotheses[k];
+      Matrix6d S = Matrix6d::Zero();
+      S.topLeftCorner<3, 3>() = sigma_t * sigma_t * Eigen::Matrix3d::Identity();
+      if (h.covariance.rows() == 3 && h.covariance.cols() == 3)
+        S.bottomRightCorner<3, 3>() = options_.covariance_scale * h.covariance;
+      q.Add(particle.T_w_c * SE3(h.model.R_1_2, T_cv.translation()),
+            RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
+    }
+    if (scale_out) *scale_out = ScaleEstimate();
+    return q;
+  }
+  const ScaleEstimate scale = EstimateParticleScale(particle, scale_rays_, dt, scale_options_);
+  if (scale_out) *scale_out = scale;
+  for (size_t k = 0; k < used; ++k) {
+    const auto& h = result_.hypotheses[k];
+    const Eigen::Matrix3d& R = h.model.R_1_2;
+    const Eigen::Vector3d t = h.model.t_1_2.normalized();
+    // Parameters p = [a (2, on S^2 at t); phi (3); ds] with covariance
+    // blkdiag(Sigma_h, sigma_s^2); T_1_2 = (R Exp(phi), (s + ds) (t + B a)/|.|).
+    // To first order the right perturbation of T_1_2 is rho = R^T (s B a +
+    // ds t), phi: xi = J p, Sigma_xi = J Sigma_p J^T.
+    Eigen::Matrix<double, 6, 6> Sp = Eigen::Matrix<double, 6, 6>::Zero();
+    if (h.covariance.rows() == 5 && h.covariance.cols() == 5)
+      Sp.topLeftCorner<5, 5>() = options_.covariance_scale * h.covariance;
+    Sp(5, 5) = scale.sigma * scale.sigma;
+    Eigen::Matrix<double, 6, 6> J = Eigen::Matrix<double, 6, 6>::Zero();
+    J.block<3, 2>(0, 0) = R.transpose() * scale.scale * TangentBasisS2(t);
+    J.block<3, 1>(0, 5) = R.transpose() * t;
+    J.block<3, 3>(3, 2).setIdentity();
+    const Matrix6d S = J * Sp * J.transpose();
+    q.Add(particle.T_w_c * SE3(R, scale.scale * t),
+          RegularizeCovariance(S, FloorStd(options_, scale.scale)),
+          options_.multi_hypothesis ? h.weight : 1.0);
+  }
+  return q;
+}
+
+PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
+  return SampleFrom(Density(*view.particle), rng);
+}
+
+// ---------------------------------------------------------------------------
+// Stereo 3-point.
+
+RsStereo3ptProposal::RsStereo3ptProposal(const RansacProposalOptions& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+std::string RsStereo3ptProposal::name() const {
+  return options_.multi_hypothesis ? "rs_stereo_3pt" : "rs_stereo_3pt_single";
+}
+
+ProposalStats RsStereo3ptProposal::stats() const { return MakeStats(report_); }
+
+void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
+  context_ = context;
+  report_ = RansacProposalReport();
+  result_ = RansacResult<SE3>();
+  std::unordered_map<int64_t, size_t> previous;
+  for (size_t k = 0; k < context.previous_frame->features.size(); ++k)
+    if (context.previous_frame->features[k].p_c)
+      previous.emplace(context.previous_frame->features[k].track_id, k);
+  std::vector<Eigen::Vector3d> p1, p2, z2;
+  for (const Feature& f : context.frame->features) {
+    if (!f.p_c || !f.HasStereo()) continue;
+    const auto it = previous.find(f.track_id);
+    if (it == previous.end()) continue;
+    p1.push_back(*context.previous_frame->features[it->second].p_c);
+    p2.push_back(*f.p_c);
+    z2.emplace_back(f.uv.x(), f.u_right, f.uv.y());
+  }
+  report_.correspondences = static_cast<int>(p1.size());
+  report_.ransac.num_data = report_.correspondences;
+  if (static_cast<int>(p1.size()) < std::max(options_.min_correspondences, StereoThreePointEstimator::kMinNumSamples) ||
+      !(context.sensor->baseline > 0)) {
+    report_.degeneracy = ProposalDegeneracy::kTooFewMatches;
+    return;
+  }
+  const StereoRig rig{context.sensor->camera, context.sensor->baseline};
+  const StereoThreePointEstimator estimator(&p1, &p2, &z2, rig);
+  RansacOptions ransac = options_.stereo;
+  ransac.seed = PrepareSeed(context);
+  if (context.frame->pixel_sigma > 0) ransac.sigma_px = context.frame->pixel_sigma;
+  result_ = RunRansac(estimator, ransac);
+  report_.ransac = result_.report;
+  if (!result_.report.success || result_.hypotheses.empty()) {
+    report_.degeneracy = FromRansac(result_.report);
+    result_.hypotheses.clear();
+    return;
+  }
+  report_.hypotheses_used = static_cast<int>(NumUsed(result_, options_.multi_hypothesis));
+}
+
+SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const {
+  if (IsFailure(report_.degeneracy) || result_.hypotheses.empty())
+    return Fallback(particle, options_, context_.dt);
+  SE3GaussianMixture q;
+  const size_t used = NumUsed(result_, options_.multi_hypothesis);
+  for (size_t k = 0; k < used; ++k) {
+    const auto& h = result_.hypotheses[k];
+    Matrix6d S = Matrix6d::Zero();
+    if (h.covariance.rows() == 6 && h.covariance.cols() == 6) S = options_.covariance_scale * h.covariance;
+    // T_w_c = T_w_c1 T_1_2 Exp(xi): the right perturbation of T_1_2 is that of T_w_c.
+    q.Add(particle.T_w_c * h.model, RegularizeCovariance(S, FloorStd(options_)),
+          options_.multi_hypothesis ? h.weight : 1.0);
+  }
+  return q;
+}
+
+PoseSample RsStereo3ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
+  return SampleFrom(Density(*view.particle), rng);
+}
+
+// ---------------------------------------------------------------------------
+// P3P against the particle's map.
+
+P3PMapProposal::P3PMapProposal(const RansacProposalOptions& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+}
+
+ProposalStats P3PMapProposal::stats() const { return stats_; }
+
+void P3PMapProposal::Prepare(const ProposalContext& context) {
+  context_ = context;
+  stats_ = ProposalStats();
+  // The figures of the best particle's RANSAC stand for the frame.
+  if (context.best_particle) {
+    ProposalDegeneracy d = ProposalDegeneracy::kNone;
+    const SE3GaussianMixture q = Density(*context.best_particle, PrepareSeed(context), &d);
+    stats_.num_hypotheses = d == ProposalDegeneracy::kNone ? static_cast<int>(q.size()) : 0;
+    if (d != ProposalDegeneracy::kNone) stats_.degeneracy = ToString(d);
+  }
+}
+
+SE3GaussianMixture P3PMapProposal::Density(const Particle& particle, uint64_t seed,
+                                           ProposalDegeneracy* degeneracy) const {
+  std::vector<Eigen::Vector3d> p_w;
+  std::vector<Eigen::Vector2d> uv;
+  const Eigen::Vector3d centre_w = particle.T_w_c.translation();
+  for (const Feature& f : context_.frame->features) {
+    const Landmark* l = particle.map.Find(f.track_id);
+    if (!l) continue;
+    double relative_sigma;
+    if (l->kind == LandmarkKind::kInverseDepth) {
+      if (!(l->x[2] > 0)) continue;
+      relative_sigma = std::sqrt(std::max(l->P(2, 2), 0.0)) / l->x[2];
+    } else {
+      const double d = (l->x - centre_w).norm();
+      relative_sigma = d > 0 ? std::sqrt(std::max(l->P.trace(), 0.0)) / d : 1e9;
+    }
+    if (!(relative_sigma < options_.p3p_max_relative_depth_sigma)) continue;
+    p_w.push_back(l->PointWorld());
+    uv.push_back(f.uv);
+  }
+  auto fallback = [&](ProposalDegeneracy d) {
+    if (degeneracy) *degeneracy = d;
+    return Fallback(particle, options_, context_.dt);
+  };
+  if (static_cast<int>(p_w.size()) < std::max(options_.min_correspondences, 4))
+    return fallback(ProposalDegeneracy::kTooFewMatches);
+  const P3PEstimator estimator(&p_w, &uv, context_.sensor->camera);
+  RansacOptions ransac = options_.p3p;
+  ransac.seed = seed;
+  if (context_.frame->pixel_sigma > 0) ransac.sigma_px = context_.frame->pixel_sigma;
+  const RansacResult<SE3> result = RunRansac(estimator, ransac);
+  if (!result.report.success || result.hypotheses.empty()) return fallback(FromRansac(result.report));
+  if (degeneracy) *degeneracy = ProposalDegeneracy::kNone;
+  SE3GaussianMixture q;
+  const size_t used = NumUsed(result, options_.multi_hypothesis);
+  for (size_t k = 0; k < used; ++k) {
+    const auto& h = result.hypotheses[k];
+    Matrix6d S = Matrix6d::Zero();
+    if (h.covariance.rows() == 6 && h.covariance.cols() == 6) S = options_.covariance_scale * h.covariance;
+    q.Add(h.model, RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
+  }
+  return q;
+}
+
+PoseSample P3PMapProposal::Sample(const ParticleView& view, CounterRng& rng) const {
+  const uint64_t seed = rng.NextU64();
+  return SampleFrom(Density(*view.particle, seed), rng);
+}
+
+}  // namespace rsslam

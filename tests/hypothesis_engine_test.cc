@@ -1,0 +1,283 @@
+// The RANSAC hypothesis engine: adaptive iteration counts against the
+// formula (UAV seed paper Table I), and each minimal-solver estimator
+// recovering a known motion through outliers.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "rsslam/core/errors.h"
+#include "rsslam/proposals/estimators.h"
+#include "rsslam/proposals/hypothesis_engine.h"
+#include "rsslam/proposals/ransac.h"
+#include "rsslam/proposals/ransac_iterations.h"
+#include "synthetic_pair.h"
+
+namespace rsslam {
+namespace {
+
+using testing::DirectionErrorDeg;
+using testing::RotationErrorDeg;
+
+// y = sum_k a_k x^k of degree S - 1: a minimal sample of any size S, so the
+// loop's iteration count can be checked for s = 1, 2, 5, 6.
+template <int S>
+class PolynomialEstimator {
+ public:
+  using Model = Eigen::Matrix<double, S, 1>;
+  static constexpr int kMinNumSamples = S;
+  PolynomialEstimator(std::vector<double> x, std::vector<double> y) : x_(x), y_(y) {}
+  int NumData() const { return static_cast<int>(x_.size()); }
+  void Estimate(const std::vector<int>& sample, std::vector<Model>* models) const {
+    Eigen::Matrix<double, S, S> A;
+    Model b;
+    for (int r = 0; r < S; ++r) {
+      for (int k = 0; k < S; ++k) A(r, k) = std::pow(x_[sample[r]], k);
+      b[r] = y_[sample[r]];
+    }
+    const Model a = A.fullPivLu().solve(b);
+    if (a.allFinite()) models->push_back(a);
+  }
+  double SquaredError(const Model& a, int i) const {
+    double v = 0;
+    for (int k = S - 1; k >= 0; --k) v = v * x_[i] + a[k];
+    return (v - y_[i]) * (v - y_[i]);
+  }
+  void SquaredErrors(const Model& a, double, std::vector<double>* e) const {
+    e->resize(x_.size());
+    for (int i = 0; i < NumData(); ++i) (*e)[i] = SquaredError(a, i);
+  }
+  bool Refine(const std::vector<int>& inliers, double, int, Model* a, Eigen::MatrixXd*) const {
+    Eigen::MatrixXd A(inliers.size(), S);
+    Eigen::VectorXd b(inliers.size());
+    for (size_t r = 0; r < inliers.size(); ++r) {
+      for (int k = 0; k < S; ++k) A(r, k) = std::pow(x_[inliers[r]], k);
+      b[r] = y_[inliers[r]];
+    }
+    *a = A.colPivHouseholderQr().solve(b);
+    return a->allFinite();
+  }
+  void Distance(const Model& a, const Model& b, double* rot, double* trans) const {
+    *rot = 0;
+    *trans = (a - b).cwiseAbs().maxCoeff();
+  }
+
+ private:
+  std::vector<double> x_, y_;
+};
+
+template <int S>
+double MeanIterationsPolynomial(int trials) {
+  RansacOptions options;
+  options.threshold_px = 0.05;
+  options.confidence = 0.99;
+  options.max_iterations = 100000;
+  options.second_ransac = false;
+  double sum = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    std::mt19937_64 rng(1000 + trial);
+    std::uniform_real_distribution<double> ux(-1, 1), uy(-50, 50);
+    std::vector<double> x, y;
+    Eigen::Matrix<double, S, 1> a = Eigen::Matrix<double, S, 1>::Ones();
+    for (int i = 0; i < 200; ++i) {  // eps = 0.5 exactly
+      x.push_back(ux(rng));
+      double v = 0;
+      for (int k = S - 1; k >= 0; --k) v = v * x.back() + a[k];
+      y.push_back(i % 2 == 0 ? v + 0.001 * ux(rng) : uy(rng));
+    }
+    options.seed = trial + 1;
+    const PolynomialEstimator<S> est(x, y);
+    const auto result = RunRansac(est, options);
+    EXPECT_TRUE(result.report.success);
+    sum += result.report.iterations;
+  }
+  return sum / trials;
+}
+
+TEST(HypothesisEngine, DefaultOptionsAreValid) {
+  std::string error;
+  EXPECT_TRUE(RansacOptions().IsValid(&error)) << error;
+  EXPECT_TRUE(RelativePoseEngineOptions().IsValid(&error)) << error;
+  RansacOptions bad;
+  bad.confidence = 1.0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_NE(error.find("confidence"), std::string::npos);
+}
+
+TEST(HypothesisEngine, NamesRoundTripAndUnknownNamesListTheKnownOnes) {
+  for (auto w : {MixtureWeighting::kInlierCount, MixtureWeighting::kScoreSoftmax})
+    EXPECT_EQ(MixtureWeightingFromString(ToString(w)), w);
+  for (auto s : {FivePointSolver::kStewenius, FivePointSolver::kNister})
+    EXPECT_EQ(FivePointSolverFromString(ToString(s)), s);
+  try {
+    MixtureWeightingFromString("votes");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("score_softmax"), std::string::npos);
+  }
+}
+
+// UAV seed paper Table I: eps = 0.5, p = 0.99 needs 7, 16, 145, 292 iterations
+// for s = 1, 2, 5, 6; the adaptive loop's mean must match within 15%.
+TEST(HypothesisEngine, MeanIterationsFollowTheFormulaForSampleSizes1256) {
+  const double mean1 = MeanIterationsPolynomial<1>(200);
+  const double mean2 = MeanIterationsPolynomial<2>(200);
+  const double mean5 = MeanIterationsPolynomial<5>(200);
+  const double mean6 = MeanIterationsPolynomial<6>(200);
+  EXPECT_NEAR(mean1, 7, 0.15 * 7);
+  EXPECT_NEAR(mean2, 16, 0.15 * 16);
+  EXPECT_NEAR(mean5, 145, 0.15 * 145);
+  EXPECT_NEAR(mean6, 292, 0.15 * 292);
+  RecordProperty("mean_iterations", std::to_string(mean1) + " " + std::to_string(mean2) + " " +
+                                        std::to_string(mean5) + " " + std::to_string(mean6));
+}
+
+TEST(HypothesisEngine, FivePointNeedsAbout145IterationsAtHalfOutliers) {
+  RansacOptions options;
+  options.threshold_px = 1.5;
+  options.max_iterations = 100000;
+  options.second_ransac = false;
+  double sum = 0;
+  const int trials = 60;
+  int good = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 200, 0.5, 0.3, 50 + trial);
+    options.seed = trial + 7;
+    const FivePointEstimator est(&pair.f_1, &pair.f_2, 500.0);
+    const auto result = RunRansac(est, options);
+    ASSERT_TRUE(result.report.success);
+    sum += result.report.iterations;
+    const double err = RotationErrorDeg(result.best().model.R_1_2, pair.T_1_2.rotation());
+    good += err < 0.5;
+    EXPECT_LT(err, 0.5) << "trial " << trial;
+  }
+  EXPECT_NEAR(sum / trials, 145, 0.15 * 145);
+  EXPECT_EQ(good, trials);
+}
+
+TEST(HypothesisEngine, FivePointRecoversTheMotionThroughOutliers) {
+  const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.4, 0.5, 3);
+  RelativePoseEngineOptions options;
+  options.ransac.threshold_px = 2.0;
+  for (auto solver : {FivePointSolver::kStewenius, FivePointSolver::kNister}) {
+    options.solver = solver;
+    const auto result = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
+    ASSERT_TRUE(result.report.success) << ToString(solver);
+    EXPECT_EQ(result.report.degeneracy, RansacDegeneracy::kNone);
+    const RelativePose& m = result.best().model;
+    EXPECT_LT(RotationErrorDeg(m.R_1_2, pair.T_1_2.rotation()), 0.1);
+    EXPECT_LT(DirectionErrorDeg(m.t_1_2, pair.T_1_2.translation().normalized()), 1.0);
+    // The consensus set is (nearly) the true inliers and excludes most outliers.
+    int true_in = 0, false_in = 0;
+    for (int i : result.best().inliers) (pair.outlier[i] ? false_in : true_in)++;
+    EXPECT_GT(true_in, 0.95 * 180);
+    EXPECT_LT(false_in, 0.05 * 120);
+    EXPECT_NEAR(result.report.inlier_ratio, 0.6, 0.05);
+    EXPECT_GT(result.report.iterations, 0);
+    EXPECT_GE(result.report.time_ms, 0.0);
+  }
+}
+
+TEST(HypothesisEngine, SameSeedSameResultOtherSeedStillCorrect) {
+  const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 200, 0.3, 0.5, 4);
+  RelativePoseEngineOptions options;
+  options.ransac.threshold_px = 2.0;
+  const auto a = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
+  const auto b = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
+  ASSERT_EQ(a.hypotheses.size(), b.hypotheses.size());
+  EXPECT_EQ(a.report.iterations, b.report.iterations);
+  for (size_t k = 0; k < a.hypotheses.size(); ++k) {
+    EXPECT_EQ(a.hypotheses[k].model.R_1_2, b.hypotheses[k].model.R_1_2);
+    EXPECT_EQ(a.hypotheses[k].inliers, b.hypotheses[k].inliers);
+  }
+  options.ransac.seed = 99;
+  const auto c = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
+  EXPECT_LT(RotationErrorDeg(c.best().model.R_1_2, pair.T_1_2.rotation()), 0.3);
+}
+
+TEST(HypothesisEngine, PureRotationIsDetectedAndGivesRotationOnlyHypotheses) {
+  const SE3 T_1_2(ExpSO3(Eigen::Vector3d(0.01, 0.05, -0.02)), Eigen::Vector3d::Zero());
+  const auto pair = testing::MakeSyntheticPair(T_1_2, 200, 0.3, 0.5, 5);
+  RelativePoseEngineOptions options;
+  options.ransac.threshold_px = 2.0;
+  const auto result = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
+  ASSERT_TRUE(result.report.success);
+  EXPECT_EQ(result.report.degeneracy, RansacDegeneracy::kLowParallax);
+  EXPECT_FALSE(result.report.degeneracy_reason.empty());
+  EXPECT_EQ(result.best().model.t_1_2, Eigen::Vector3d::Zero());
+  EXPECT_LT(RotationErrorDeg(result.best().model.R_1_2, T_1_2.rotation()), 0.1);
+  EXPECT_EQ(result.best().covariance.rows(), 3);
+}
+
+TEST(HypothesisEngine, TooFewCorrespondencesIsReportedNotCrashed) {
+  const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 4, 0.0, 0.5, 6);
+  const auto result = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, {});
+  EXPECT_FALSE(result.report.success);
+  EXPECT_EQ(result.report.degeneracy, RansacDegeneracy::kTooFewCorrespondences);
+  EXPECT_TRUE(result.hypotheses.empty());
+}
+
+// Stereo: far points make metric errors small and near ones large; the test
+// here is that the image-space 3-point RANSAC recovers T_1_2 through outliers.
+TEST(HypothesisEngine, StereoThreePointRecoversTheMotion) {
+  StereoRig rig;
+  rig.left = testing::TestCamera();
+  rig.baseline = 0.3;
+  const SE3 T_1_2 = testing::TestMotion();
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> noise(0, 0.5);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<Eigen::Vector3d> p1, p2, z2;
+  std::vector<bool> outlier;
+  for (const Eigen::Vector3d& p : testing::MakeSyntheticPair(T_1_2, 200, 0, 0, 9).p_1) {
+    const bool out = p1.size() % 3 == 0;
+    const Eigen::Vector3d p_2 = T_1_2.Inverse() * p;
+    Eigen::Vector3d z = rig.Project(p_2) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    Eigen::Vector3d z1 = rig.Project(p) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    if (out) z.x() += 20 + 30 * u01(rng), z.y() = z.x() - 5 - 20 * u01(rng);
+    if (z.x() - z.y() < 1 || z1.x() - z1.y() < 1) continue;
+    p1.push_back(rig.Triangulate(z1));
+    p2.push_back(rig.Triangulate(z));
+    z2.push_back(z);
+    outlier.push_back(out);
+  }
+  const StereoThreePointEstimator est(&p1, &p2, &z2, rig);
+  RansacOptions options;
+  options.threshold_px = 3.0;
+  const auto result = RunRansac(est, options);
+  ASSERT_TRUE(result.report.success);
+  const SE3& T = result.best().model;
+  EXPECT_LT(RotationErrorDeg(T.rotation(), T_1_2.rotation()), 0.3);
+  EXPECT_LT((T.translation() - T_1_2.translation()).norm(), 0.03);
+  int false_in = 0;
+  for (int i : result.best().inliers) false_in += outlier[i];
+  EXPECT_LT(false_in, 5);
+  EXPECT_EQ(result.best().covariance.rows(), 6);
+}
+
+TEST(HypothesisEngine, P3PRecoversTheCameraPoseAgainstMapPoints) {
+  const PinholeCamera cam = testing::TestCamera();
+  const SE3 T_w_c(ExpSO3(Eigen::Vector3d(0.3, -0.2, 0.1)), Eigen::Vector3d(1, 2, -0.5));
+  const auto pair = testing::MakeSyntheticPair(SE3(), 150, 0.0, 0.0, 10);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0, 0.5);
+  std::vector<Eigen::Vector3d> p_w;
+  std::vector<Eigen::Vector2d> uv;
+  for (size_t i = 0; i < pair.p_1.size(); ++i) {
+    p_w.push_back(T_w_c * pair.p_1[i]);
+    Eigen::Vector2d x = cam.Project(pair.p_1[i]) + Eigen::Vector2d(noise(rng), noise(rng));
+    if (i % 4 == 0) x = Eigen::Vector2d(640 * (noise(rng) + 3) / 6, 480 * (noise(rng) + 3) / 6);
+    uv.push_back(x);
+  }
+  const P3PEstimator est(&p_w, &uv, cam);
+  RansacOptions options;
+  options.threshold_px = 2.0;
+  const auto result = RunRansac(est, options);
+  ASSERT_TRUE(result.report.success);
+  EXPECT_LT(RotationErrorDeg(result.best().model.rotation(), T_w_c.rotation()), 0.1);
+  EXPECT_LT((result.best().model.translation() - T_w_c.translation()).norm(), 0.01);
+  EXPECT_NEAR(result.report.inlier_ratio, 0.75, 0.03);
+}
+
+}  // namespace
+}  // namespace rsslam

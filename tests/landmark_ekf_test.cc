@@ -1,0 +1,149 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+
+#include "rsslam/core/landmark.h"
+#include "rsslam/core/measurement_models.h"
+#include "rsslam/core/rng.h"
+
+namespace rsslam {
+namespace {
+
+SensorModel Stereo() {
+  SensorModel s;
+  s.kind = SensorKind::kStereo;
+  s.camera = PinholeCamera{450.0, 450.0, 320.0, 240.0, 640, 480};
+  s.baseline = 0.12;
+  return s;
+}
+
+TEST(LandmarkEkf, UpdateReducesCovarianceAndMovesTowardsTheMeasurement) {
+  const SensorModel sensor = Stereo();
+  const SE3 T;
+  const Eigen::Vector3d p_true(0.3, -0.2, 5.0);
+  Landmark l;
+  l.x = p_true + Eigen::Vector3d(0.05, 0.02, -0.3);
+  l.P = Eigen::Vector3d(0.01, 0.01, 0.25).asDiagonal();
+  const Eigen::Matrix3d P0 = l.P;
+  const Eigen::Vector3d z = sensor.ProjectPoint(p_true);
+  const Prediction pred = Predict(sensor, l, T);
+  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0));
+  ASSERT_TRUE(r.updated);
+  EXPECT_LT((l.x - p_true).norm(), (P0.diagonal().cwiseSqrt()).norm());
+  EXPECT_LT((l.x - p_true).norm(), Eigen::Vector3d(0.05, 0.02, -0.3).norm());
+  // P0 - P is positive semi-definite and the trace falls.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(P0 - l.P);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), -1e-12);
+  EXPECT_LT(l.P.trace(), P0.trace());
+  EXPECT_TRUE(IsSymmetricPositiveDefinite(l.P));
+}
+
+TEST(LandmarkEkf, JosephFormEqualsTheStandardFormInExactArithmetic) {
+  Landmark l;
+  l.x << 0.1, 0.2, 3.0;
+  l.P << 0.04, 0.001, 0.002, 0.001, 0.05, -0.003, 0.002, -0.003, 0.3;
+  const SensorModel sensor = Stereo();
+  const Prediction pred = Predict(sensor, l, SE3());
+  const Eigen::Matrix3d R = sensor.Noise(pred.z, 1.5);
+  const Eigen::Matrix3d H = pred.H_landmark;
+  const Eigen::Matrix3d S = H * l.P * H.transpose() + R;
+  const Eigen::Matrix3d K = l.P * H.transpose() * S.inverse();
+  const Eigen::Matrix3d P_standard = (Eigen::Matrix3d::Identity() - K * H) * l.P;
+  const Eigen::Vector3d z = pred.z + Eigen::Vector3d(1.0, -0.5, 0.7);
+  const Eigen::Vector3d x_expected = l.x + K * (z - pred.z);
+  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, H, R);
+  ASSERT_TRUE(r.updated);
+  EXPECT_LT((l.P - P_standard).norm(), 1e-10 * P_standard.norm());
+  EXPECT_LT((l.x - x_expected).norm(), 1e-10);
+  EXPECT_NEAR(r.mahalanobis2, (z - pred.z).dot(S.inverse() * (z - pred.z)), 1e-9);
+  EXPECT_NEAR(r.log_det_2pi_S, std::log(S.determinant()) + 3 * std::log(2 * M_PI), 1e-9);
+}
+
+TEST(LandmarkEkf, GateRejectsOutliersWithoutChangingTheState) {
+  Landmark l;
+  l.x << 0.0, 0.0, 4.0;
+  l.P = 0.01 * Eigen::Matrix3d::Identity();
+  const Landmark before = l;
+  const SensorModel sensor = Stereo();
+  const Prediction pred = Predict(sensor, l, SE3());
+  const Eigen::Vector3d z = pred.z + Eigen::Vector3d(80, 80, -60);
+  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0), 16.27);
+  EXPECT_TRUE(r.valid);
+  EXPECT_FALSE(r.updated);
+  EXPECT_GT(r.mahalanobis2, 16.27);
+  EXPECT_EQ(l.x, before.x);
+  EXPECT_EQ(l.P, before.P);
+}
+
+// 10^4 updates of one landmark from a moving camera, for every sensor and
+// both parameterisations: P stays symmetric positive definite, and the
+// estimate converges to the true point.
+class LongRun : public ::testing::TestWithParam<SensorKind> {};
+
+TEST_P(LongRun, CovarianceStaysSymmetricPositiveDefinite) {
+  SensorModel sensor = Stereo();
+  sensor.kind = GetParam();
+  sensor.depth_noise.sigma_0 = 0.005;
+  const Eigen::Vector3d p_true(0.5, -0.4, 6.0);
+  CounterRng rng(3, 0, 0, RngStream::kTest);
+  const double sigma = 0.7;
+  Landmark l;
+  if (sensor.kind == SensorKind::kMono) {
+    const PinholeCamera& c = sensor.camera;
+    const Eigen::Vector2d uv = c.Project(p_true);
+    l = MakeInverseDepthLandmark(SE3(), uv, c.fx, c.fy, c.cx, c.cy, sigma, 0.1, 0.5);
+  } else {
+    l = MakeXyzLandmark(SE3(), p_true + Eigen::Vector3d(0.1, 0.1, 0.5), Eigen::Matrix3d::Identity() * 0.3);
+  }
+  int updates = 0;
+  bool converted = false;
+  for (int k = 0; k < 10000; ++k) {
+    // Camera sweeping sideways, so a monocular landmark gains parallax.
+    const double s = 2.0 * std::sin(0.01 * k);
+    const SE3 T(ExpSO3(Eigen::Vector3d(0, 0.05 * std::sin(0.013 * k), 0)), Eigen::Vector3d(s, 0.1 * std::cos(0.02 * k), 0));
+    const Prediction pred = Predict(sensor, l, T);
+    ASSERT_TRUE(pred.valid) << "update " << k;
+    Eigen::Vector3d z = sensor.ProjectPoint(T.Inverse() * p_true);
+    z.x() += sigma * rng.Normal();
+    z.y() += sigma * rng.Normal();
+    if (sensor.kind != SensorKind::kMono) z.z() += (sensor.kind == SensorKind::kRgbd ? 0.005 : sigma) * rng.Normal();
+    const EkfUpdateResult r = UpdateLandmark(&l, sensor.Dim(), z, pred.z, pred.H_landmark, sensor.Noise(z, sigma));
+    updates += r.updated;
+    ASSERT_TRUE(IsSymmetricPositiveDefinite(l.P)) << "update " << k << "\n" << l.P;
+    // Exactly symmetric: the update symmetrises.
+    ASSERT_EQ((l.P - l.P.transpose()).cwiseAbs().maxCoeff(), 0.0);
+    if (l.kind == LandmarkKind::kInverseDepth && LinearityIndex(l, T.translation()) < 0.1) {
+      ASSERT_TRUE(ConvertToXyz(&l));
+      converted = true;
+    }
+  }
+  EXPECT_EQ(updates, 10000);
+  if (sensor.kind == SensorKind::kMono) {
+    EXPECT_TRUE(converted);
+  }
+  EXPECT_EQ(l.kind, LandmarkKind::kXyz);
+  // Converged: within 5 sigma of the truth, and the covariance is small.
+  const Eigen::Vector3d e = l.x - p_true;
+  EXPECT_LT(e.dot(l.P.inverse() * e), 25.0);
+  EXPECT_LT(std::sqrt(l.P.trace()), 0.05);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllSensors, LongRun,
+                         ::testing::Values(SensorKind::kMono, SensorKind::kStereo, SensorKind::kRgbd),
+                         [](const ::testing::TestParamInfo<SensorKind>& info) { return ToString(info.param); });
+
+TEST(LandmarkEkf, XyzFromCameraPointRotatesCovarianceIntoTheWorld) {
+  Vector6d xi;
+  xi << 1, 2, 3, 0.3, -0.5, 0.8;
+  const SE3 T = SE3::Exp(xi);
+  Eigen::Matrix3d cov;
+  cov << 0.01, 0.002, 0, 0.002, 0.02, 0.001, 0, 0.001, 0.5;
+  const Landmark l = MakeXyzLandmark(T, Eigen::Vector3d(0.1, 0.2, 4.0), cov);
+  EXPECT_LT((l.x - T * Eigen::Vector3d(0.1, 0.2, 4.0)).norm(), 1e-12);
+  // The covariance in camera coordinates is the one handed in.
+  EXPECT_LT((T.rotation().transpose() * l.P * T.rotation() - cov).norm(), 1e-12);
+}
+
+}  // namespace
+}  // namespace rsslam

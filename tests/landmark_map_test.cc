@@ -1,0 +1,129 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "rsslam/core/landmark_map.h"
+#include "rsslam/core/rng.h"
+
+namespace rsslam {
+namespace {
+
+using IntMap = PersistentMap<int>;
+
+TEST(LandmarkMap, OldVersionsAreUnchangedByUpdates) {
+  IntMap a;
+  for (int k = 0; k < 100; ++k) a.Set(k, k * 10);
+  const IntMap b = a;  // O(1) copy: the same root
+  EXPECT_EQ(a.root().get(), b.root().get());
+  IntMap c = b;
+  c.Set(42, -1);
+  c.Set(1000, 7);
+  c.Erase(3);
+  // b still holds the old values and keys.
+  EXPECT_EQ(*b.Find(42), 420);
+  EXPECT_EQ(b.Find(1000), nullptr);
+  ASSERT_NE(b.Find(3), nullptr);
+  EXPECT_EQ(b.size(), 100u);
+  EXPECT_EQ(*c.Find(42), -1);
+  EXPECT_EQ(*c.Find(1000), 7);
+  EXPECT_EQ(c.Find(3), nullptr);
+  EXPECT_EQ(c.size(), 100u);
+  EXPECT_TRUE(b.CheckInvariants());
+  EXPECT_TRUE(c.CheckInvariants());
+}
+
+TEST(LandmarkMap, UpdateCopiesOnePathAndSharesTheRest) {
+  IntMap a;
+  const int m = 1 << 12;
+  for (int k = 0; k < m; ++k) a.Set(k, k);
+  IntMap b = a;
+  const auto before = IntMap::Memory({&a, &b});
+  EXPECT_EQ(before.unique_nodes, static_cast<size_t>(m));  // fully shared
+  b.Set(1234, -5);  // replace: exactly one root-to-node path is new
+  const auto after = IntMap::Memory({&a, &b});
+  const size_t new_nodes = after.unique_nodes - before.unique_nodes;
+  EXPECT_GE(new_nodes, 1u);
+  EXPECT_LE(new_nodes, static_cast<size_t>(a.height()));
+  EXPECT_EQ(after.unique_values, static_cast<size_t>(m) + 1);
+  EXPECT_EQ(after.bytes, after.unique_nodes * IntMap::kNodeBytes + after.unique_values * IntMap::kValueBytes);
+  // 100 copies with one update each: M + ~100 log M nodes, not 100 M.
+  std::vector<IntMap> copies(100, a);
+  std::vector<const IntMap*> ptrs;
+  for (int i = 0; i < 100; ++i) {
+    copies[i].Set(i * 37, i);
+    ptrs.push_back(&copies[i]);
+  }
+  const auto many = IntMap::Memory(ptrs);
+  EXPECT_LE(many.unique_nodes, static_cast<size_t>(m + 100 * a.height()));
+}
+
+TEST(LandmarkMap, SequentialInsertsStayBalanced) {
+  IntMap a;
+  const int m = 100000;
+  for (int k = 0; k < m; ++k) a.Set(k, k);
+  EXPECT_EQ(a.size(), static_cast<size_t>(m));
+  EXPECT_TRUE(a.CheckInvariants());
+  // AVL bound: height < 1.4405 log2(M + 2) - 0.3277.
+  EXPECT_LT(a.height(), 1.4405 * std::log2(m + 2.0) - 0.3277);
+  // Descending inserts too.
+  IntMap d;
+  for (int k = m; k > 0; --k) d.Set(k, k);
+  EXPECT_LT(d.height(), 1.4405 * std::log2(m + 2.0) - 0.3277);
+  // Erase every other key: still balanced and correct.
+  for (int k = 0; k < m; k += 2) ASSERT_TRUE(a.Erase(k));
+  EXPECT_FALSE(a.Erase(0));
+  EXPECT_EQ(a.size(), static_cast<size_t>(m / 2));
+  EXPECT_TRUE(a.CheckInvariants());
+  EXPECT_LT(a.height(), 1.4405 * std::log2(m / 2 + 2.0) - 0.3277);
+  EXPECT_EQ(a.Find(10), nullptr);
+  EXPECT_EQ(*a.Find(11), 11);
+}
+
+TEST(LandmarkMap, RandomOperationsMatchStdMapAcrossVersions) {
+  CounterRng rng(7, 0, 0, RngStream::kTest);
+  IntMap map;
+  std::map<int64_t, int> ref;
+  std::vector<std::pair<IntMap, std::map<int64_t, int>>> snapshots;
+  for (int op = 0; op < 20000; ++op) {
+    const int64_t key = static_cast<int64_t>(rng.NextU32() % 2000);
+    if (rng.Uniform() < 0.35) {
+      EXPECT_EQ(map.Erase(key), ref.erase(key) == 1);
+    } else {
+      const int v = static_cast<int>(rng.NextU32() % 1000);
+      map.Set(key, v);
+      ref[key] = v;
+    }
+    if (op % 2000 == 0) snapshots.emplace_back(map, ref);
+  }
+  snapshots.emplace_back(map, ref);
+  for (const auto& [m, r] : snapshots) {
+    ASSERT_TRUE(m.CheckInvariants());
+    ASSERT_EQ(m.size(), r.size());
+    std::vector<int64_t> keys;
+    for (const auto& kv : r) {
+      keys.push_back(kv.first);
+      ASSERT_NE(m.Find(kv.first), nullptr);
+      EXPECT_EQ(*m.Find(kv.first), kv.second);
+    }
+    EXPECT_EQ(m.Keys(), keys);
+  }
+}
+
+TEST(LandmarkMap, NodesAreFreedWhenNoVersionRefersToThem) {
+  auto value = std::make_shared<const int>(5);
+  std::weak_ptr<const int> weak = value;
+  {
+    IntMap a;
+    for (int k = 0; k < 50; ++k) a.Set(k, k);
+    a.Set(60, value);
+    value.reset();
+    IntMap b = a;
+    a.Erase(60);
+    EXPECT_FALSE(weak.expired());  // b still holds it
+  }
+  EXPECT_TRUE(weak.expired());
+}
+
+}  // namespace
+}  // namespace rsslam

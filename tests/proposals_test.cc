@@ -1,0 +1,464 @@
+// Proposals by name (issue 5, items 4-6): one parameterised suite over every
+// proposal name, checking what the filter relies on (finite samples, a
+// log_q that is the density the samples come from, determinism given the
+// rng), and unit tests of the monocular scale, the IMU prediction and the
+// degenerate cases.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <optional>
+
+#include "noisy_odometry_proposal.h"
+#include "rsslam/core/fastslam.h"
+#include "rsslam/frontends/sim/feature_simulator.h"
+#include "rsslam/frontends/sim/imu_simulator.h"
+#include "rsslam/frontends/sim/trajectory_profiles.h"
+#include "rsslam/proposals/proposal_factory.h"
+
+namespace rsslam {
+namespace {
+
+struct Scene {
+  TrajectoryOptions traj;
+  Trajectory truth;
+  std::unique_ptr<FeatureSimulator> sim;
+  std::unique_ptr<ImuSimulator> imu;
+  SensorModel sensor;
+  std::vector<FrameMeasurements> frames;
+};
+
+Scene MakeScene(SensorKind kind, TrajectoryProfile profile, int frames, uint64_t seed,
+                double outlier_ratio = 0.0, double max_depth = 15.0) {
+  Scene s;
+  s.traj.profile = profile;
+  s.traj.rate_hz = 20.0;
+  s.traj.duration_s = (frames - 1) / s.traj.rate_hz + 0.5;
+  s.traj.speed = 1.5;
+  s.traj.seed = seed;
+  const ContinuousTrajectory curve(s.traj);
+  s.truth = curve.Sample();
+  s.truth.resize(frames);
+  FeatureSimOptions fo;
+  fo.sensor = kind;
+  fo.num_points = 6000;
+  fo.max_depth = max_depth;
+  fo.max_features_per_frame = 150;
+  fo.outlier_ratio = outlier_ratio;
+  fo.seed = seed + 100;
+  s.sim = std::make_unique<FeatureSimulator>(fo, s.truth);
+  ImuOptions io;
+  io.seed = seed + 200;
+  s.imu = std::make_unique<ImuSimulator>(io, curve);
+  s.sensor.kind = kind;
+  s.sensor.camera = fo.camera;
+  s.sensor.baseline = fo.baseline;
+  s.sensor.min_depth = fo.min_depth;
+  s.sensor.max_depth = fo.max_depth;
+  for (int i = 0; i < frames; ++i) {
+    FrameMeasurements m = s.sim->Frame(i);
+    if (i > 0) m.imu = s.imu->Between(s.truth[i - 1].timestamp, s.truth[i].timestamp);
+    s.frames.push_back(std::move(m));
+  }
+  return s;
+}
+
+SensorKind SensorFor(ProposalType type) {
+  return type == ProposalType::kRsMono5pt || type == ProposalType::kRsMono5ptSingle
+             ? SensorKind::kMono
+             : SensorKind::kStereo;
+}
+
+ProposalOptions TestOptions(const Scene& scene) {
+  ProposalOptions o;
+  o.imu.gravity_w = scene.imu->gravity_w();
+  return o;
+}
+
+// Runs FastSLAM with noisy odometry over frames [0, k) so that particles
+// have maps and velocities, and returns it ready for frame k.
+std::unique_ptr<FastSlam> WarmUp(const Scene& scene, int k) {
+  FastSlamOptions fo;
+  fo.num_particles = 8;
+  fo.seed = 5;
+  auto odometry = std::make_shared<testing::NoisyOdometryProposal>(scene.truth, 0.003, 0.001);
+  auto slam = std::make_unique<FastSlam>(fo, scene.sensor, odometry);
+  slam->Initialize(scene.truth[0].T_w_c);
+  for (int i = 0; i < k; ++i) slam->Step(scene.frames[i]);
+  return slam;
+}
+
+ProposalContext ContextFor(const Scene& scene, const FastSlam& slam, int k) {
+  ProposalContext c;
+  c.frame = &scene.frames[k];
+  c.previous_frame = &scene.frames[k - 1];
+  c.dt = scene.frames[k].timestamp - scene.frames[k - 1].timestamp;
+  c.step = k;
+  c.seed = 77;
+  c.sensor = &scene.sensor;
+  c.best_particle = &slam.particles()[slam.best_particle()];
+  c.T_w_c_mean_previous = slam.MeanPose();
+  return c;
+}
+
+bool SameBits(const SE3& a, const SE3& b) {
+  return std::memcmp(a.rotation().data(), b.rotation().data(), 9 * sizeof(double)) == 0 &&
+         std::memcmp(a.translation().data(), b.translation().data(), 3 * sizeof(double)) == 0;
+}
+
+TEST(ProposalNames, RoundTripAndUnknownNameListsTheKnownOnes) {
+  EXPECT_EQ(AllProposalTypes().size(), 8u);
+  for (ProposalType t : AllProposalTypes()) EXPECT_EQ(ProposalTypeFromString(ToString(t)), t);
+  try {
+    ProposalTypeFromString("rs_mono_4pt");
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("rs_mono_4pt"), std::string::npos);
+    for (ProposalType t : AllProposalTypes()) EXPECT_NE(what.find(ToString(t)), std::string::npos) << what;
+  }
+}
+
+TEST(ProposalOptions, DefaultsAreValidAndBadValuesAreRejected) {
+  ProposalOptions o;
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o.constant_velocity.sigma_accel_linear = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("sigma_accel_linear"), std::string::npos);
+  EXPECT_THROW(CreateProposal(ProposalType::kConstantVelocity, o), std::invalid_argument);
+  o = ProposalOptions();
+  o.ransac.scale.initial_baseline = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("initial_baseline"), std::string::npos);
+}
+
+class EveryProposal : public ::testing::TestWithParam<ProposalType> {};
+
+// The properties the filter relies on, for every proposal by name.
+TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
+  const ProposalType type = GetParam();
+  const int k = 12;
+  const Scene scene = MakeScene(SensorFor(type), TrajectoryProfile::kSmooth, k + 1, 3);
+  const auto slam = WarmUp(scene, k);
+  const auto proposal = CreateProposal(type, TestOptions(scene));
+  EXPECT_EQ(proposal->name(), ToString(type));
+  const ProposalContext context = ContextFor(scene, *slam, k);
+  proposal->Prepare(context);
+  EXPECT_EQ(proposal->stats().degeneracy, "") << "a well-conditioned frame";
+  const ParticleView view{0, &slam->particles()[0]};
+
+  // Deterministic given the rng.
+  {
+    CounterRng a(9, k, 0, RngStream::kProposal), b(9, k, 0, RngStream::kProposal);
+    const PoseSample sa = proposal->Sample(view, a), sb = proposal->Sample(view, b);
+    EXPECT_TRUE(SameBits(sa.T_w_c, sb.T_w_c));
+    EXPECT_EQ(std::memcmp(&sa.log_q, &sb.log_q, sizeof(double)), 0);
+  }
+
+  // Samples, the tangent at their mean.
+  const int n = type == ProposalType::kP3PMap ? 1500 : 4000;
+  std::vector<PoseSample> samples;
+  for (int j = 0; j < n; ++j) {
+    CounterRng rng(11, k, static_cast<uint64_t>(j), RngStream::kTest);
+    samples.push_back(proposal->Sample(view, rng));
+    const PoseSample& s = samples.back();
+    ASSERT_TRUE(s.T_w_c.rotation().allFinite() && s.T_w_c.translation().allFinite()) << j;
+    ASSERT_TRUE(IsRotation(s.T_w_c.rotation(), 1e-6));
+    ASSERT_TRUE(std::isfinite(s.log_q)) << j;
+    if (s.log_prior) ASSERT_TRUE(std::isfinite(*s.log_prior));
+  }
+  std::vector<SE3> poses;
+  for (const auto& s : samples) poses.push_back(s.T_w_c);
+  const SE3 mean = AveragePoses(poses);
+  std::vector<Vector6d> xi;
+  Matrix6d C = Matrix6d::Zero();
+  Vector6d m = Vector6d::Zero();
+  for (const auto& p : poses) {
+    xi.push_back((mean.Inverse() * p).Log());
+    m += xi.back() / n;
+  }
+  for (const auto& x : xi) C += (x - m) * (x - m).transpose() / (n - 1);
+
+  // log_q against an independent density: for any density g that q covers,
+  // E_q[g(x) / q(x)] = integral of g = 1. g = N(m, C / 2) in the tangent at
+  // the mean (g/q is then bounded for a near-Gaussian q: the estimator's
+  // std is ~0.02 at n = 4000). A log_q off by any constant or with a wrong
+  // covariance moves this mean away from 1.
+  // For a mixture with separated components a single g would sit in the
+  // gaps (g/q unbounded): there g is the mixture's own components with half
+  // their covariance, evaluated here by a direct formula.
+  struct GComponent {
+    SE3 centre;
+    Vector6d offset;
+    Matrix6d inv;
+    double log_norm;
+  };
+  std::vector<GComponent> g;
+  auto add_g = [&](const SE3& centre, const Vector6d& offset, const Matrix6d& S, double w) {
+    const Matrix6d G = 0.5 * S;
+    ASSERT_EQ(Eigen::LLT<Matrix6d>(G).info(), Eigen::Success);
+    g.push_back({centre, offset, G.inverse(), std::log(w) - 0.5 * std::log(G.determinant()) - 3.0 * std::log(2.0 * M_PI)});
+  };
+  std::optional<SE3GaussianMixture> mixture;
+  if (const auto* mono = dynamic_cast<const RsMono5ptProposal*>(proposal.get())) mixture = mono->Density(*view.particle);
+  if (const auto* stereo = dynamic_cast<const RsStereo3ptProposal*>(proposal.get())) mixture = stereo->Density(*view.particle);
+  if (mixture && mixture->size() > 1) {
+    double wsum = 0;
+    for (size_t c = 0; c < mixture->size(); ++c) wsum += mixture->weight(c);
+    for (size_t c = 0; c < mixture->size(); ++c)
+      add_g(mixture->mean(c), Vector6d::Zero(), mixture->covariance(c), mixture->weight(c) / wsum);
+  } else {
+    add_g(mean, m, C, 1.0);
+  }
+  double sum = 0;
+  for (int j = 0; j < n; ++j) {
+    double gj = 0;
+    for (const GComponent& c : g) {
+      const Vector6d d = (c.centre.Inverse() * poses[j]).Log() - c.offset;
+      gj += std::exp(c.log_norm - 0.5 * d.dot(c.inv * d));
+    }
+    sum += gj / std::exp(samples[j].log_q);
+  }
+  const double integral = sum / n;
+  EXPECT_NEAR(integral, 1.0, type == ProposalType::kP3PMap ? 0.15 : 0.1) << ToString(type);
+
+  // Informative: the samples are near the true pose of frame k (the smooth
+  // trajectory moves 7.5 cm and about a degree a frame).
+  const SE3& truth = scene.truth[k].T_w_c;
+  std::vector<double> et, er;
+  for (const auto& p : poses) {
+    et.push_back((p.translation() - truth.translation()).norm());
+    er.push_back(RotationAngle(p.rotation().transpose() * truth.rotation()) * 180 / M_PI);
+  }
+  std::nth_element(et.begin(), et.begin() + n / 2, et.end());
+  std::nth_element(er.begin(), er.begin() + n / 2, er.end());
+  std::cout << ToString(type) << ": integral of g " << integral << ", median error " << et[n / 2]
+            << " m, " << er[n / 2] << " deg, hypotheses " << proposal->stats().num_hypotheses << "\n";
+  // The baseline is as wide as its acceleration noise (MonoSLAM's 6 rad/s^2:
+  // 0.9 deg a frame per axis).
+  const bool baseline = type == ProposalType::kConstantVelocity;
+  EXPECT_LT(et[n / 2], baseline ? 0.05 : 0.03) << ToString(type);
+  EXPECT_LT(er[n / 2], baseline ? 3.0 : 0.5) << ToString(type);
+}
+
+INSTANTIATE_TEST_SUITE_P(ByName, EveryProposal, ::testing::ValuesIn(AllProposalTypes()),
+                         [](const ::testing::TestParamInfo<ProposalType>& info) {
+                           return std::string(ToString(info.param));
+                         });
+
+// Mixture density: a sum of the components' Gaussians, checked against a
+// direct evaluation.
+TEST(SE3GaussianMixture, DensityIsTheWeightedSumOfComponents) {
+  SE3GaussianMixture q;
+  Matrix6d A = Matrix6d::Identity() * 1e-4;
+  A(0, 1) = A(1, 0) = 5e-5;
+  const SE3 T1 = SE3::Exp((Vector6d() << 0.1, 0, 0, 0, 0.01, 0).finished());
+  const SE3 T2 = SE3::Exp((Vector6d() << 0.11, 0.01, 0, 0, 0.012, 0).finished());
+  q.Add(T1, A, 3.0);
+  q.Add(T2, 2.0 * A, 1.0);
+  const SE3 T = SE3::Exp((Vector6d() << 0.105, 0.004, 0.002, 0.001, 0.011, -0.001).finished());
+  auto gauss = [](const Vector6d& e, const Matrix6d& S) {
+    return std::exp(-0.5 * e.dot(S.inverse() * e)) / std::sqrt(std::pow(2 * M_PI, 6) * S.determinant());
+  };
+  const double expected = 0.75 * gauss((T1.Inverse() * T).Log(), A) + 0.25 * gauss((T2.Inverse() * T).Log(), 2.0 * A);
+  EXPECT_NEAR(q.LogDensity(T), std::log(expected), 1e-9);
+}
+
+// Monocular scale: a particle whose map holds the true points resolves |t|
+// of the true motion; without map depths it falls back to its speed, then
+// to the first baseline.
+TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
+  const FrameMeasurements &a = scene.frames[0], &b = scene.frames[1];
+  const SE3 T_1_2 = scene.truth[0].T_w_c.Inverse() * scene.truth[1].T_w_c;
+  std::vector<Eigen::Vector3d> f1, f2;
+  std::vector<int64_t> ids;
+  for (const Feature& fb : b.features)
+    for (const Feature& fa : a.features)
+      if (fa.track_id == fb.track_id) {
+        f1.push_back(fa.bearing);
+        f2.push_back(fb.bearing);
+        ids.push_back(fb.track_id);
+      }
+  std::vector<int> all(f1.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const ScaleRays depths =
+      MakeScaleRays(f1, f2, ids, T_1_2.rotation(), T_1_2.translation().normalized(), all);
+  ASSERT_GT(depths.track_ids.size(), 10u);
+  Particle p;
+  p.T_w_c = scene.truth[0].T_w_c;
+  for (int64_t id : depths.track_ids) {
+    Landmark l;
+    l.x = scene.sim->points_w()[id];
+    l.P = Eigen::Matrix3d::Identity() * 1e-4;
+    p.map.Set(id, l);
+  }
+  MonocularScaleOptions o;
+  o.sigma_angle = 1.0 / scene.sensor.camera.fx;
+  const ScaleEstimate e = EstimateParticleScale(p, depths, 0.05, o);
+  EXPECT_EQ(e.source, ScaleSource::kMap);
+  const double truth = T_1_2.translation().norm();
+  std::cout << "scale " << e.scale << " +- " << e.sigma << " from " << e.num_points << " points, true " << truth << "\n";
+  EXPECT_NEAR(e.scale, truth, 0.05 * truth);
+  EXPECT_NEAR(e.scale, truth, 4 * e.sigma) << "sigma consistent with the error";
+  EXPECT_GT(e.sigma, 0);
+
+  Particle empty;
+  empty.velocity << 1.0, 0, 0, 0, 0, 0;
+  EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).source, ScaleSource::kVelocity);
+  EXPECT_NEAR(EstimateParticleScale(empty, depths, 0.05, o).scale, 0.05, 1e-12);
+  empty.velocity.setZero();
+  EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).source, ScaleSource::kInitialBaseline);
+  EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).scale, o.initial_baseline);
+}
+
+// The mono proposal composes the relative pose with the particle's pose and
+// its own scale: a particle at the true pose with the true map samples
+// around the true pose of the next frame.
+TEST(RsMono5pt, ParticleWithTrueMapSamplesAroundTheTruePose) {
+  const int k = 5;
+  // Points near enough (<= 5 m) for parallax well above the noise at 7.5 cm a frame.
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, k + 1, 6, 0.0, 5.0);
+  Particle p;
+  p.T_w_c = scene.truth[k - 1].T_w_c;
+  for (const Feature& f : scene.frames[k - 1].features) {
+    if (f.true_point_id < 0) continue;
+    Landmark l;
+    l.x = scene.sim->points_w()[f.true_point_id];
+    l.P = Eigen::Matrix3d::Identity() * 1e-4;
+    p.map.Set(f.track_id, l);
+  }
+  FastSlam dummy(FastSlamOptions(), scene.sensor, std::make_shared<ConstantVelocityProposal>(ConstantVelocityOptions()));
+  ProposalContext c = ContextFor(scene, dummy, k);
+  c.best_particle = &p;
+  RsMono5ptProposal proposal(RansacProposalOptions{});
+  proposal.Prepare(c);
+  ScaleEstimate scale;
+  const SE3GaussianMixture q = proposal.Density(p, &scale);
+  EXPECT_EQ(scale.source, ScaleSource::kMap);
+  const SE3& truth = scene.truth[k].T_w_c;
+  const double step = (truth.translation() - p.T_w_c.translation()).norm();
+  EXPECT_LT((q.mean(0).translation() - truth.translation()).norm(), 0.1 * step);
+  EXPECT_LT(RotationAngle(q.mean(0).rotation().transpose() * truth.rotation()), 0.002);
+}
+
+// Degeneracy, monocular (item 6): standstill and pure rotation are detected
+// and give zero-translation hypotheses; too few matches the widened
+// constant-velocity prediction.
+TEST(RsMono5pt, DegenerateMotionIsDetectedAndSampledSafely) {
+  struct Case {
+    TrajectoryProfile profile;
+    ProposalDegeneracy expected;
+  };
+  for (const Case& c : {Case{TrajectoryProfile::kStatic, ProposalDegeneracy::kStandstill},
+                        Case{TrajectoryProfile::kPureRotation, ProposalDegeneracy::kPureRotation}}) {
+    const int k = 10;
+    const Scene scene = MakeScene(SensorKind::kMono, c.profile, k + 1, 8);
+    const auto slam = WarmUp(scene, k);
+    RsMono5ptProposal proposal(RansacProposalOptions{});
+    proposal.Prepare(ContextFor(scene, *slam, k));
+    EXPECT_EQ(proposal.report().degeneracy, c.expected) << ToString(c.profile);
+    EXPECT_EQ(proposal.stats().degeneracy, ToString(c.expected));
+    const Particle& p = slam->particles()[0];
+    const SE3GaussianMixture q = proposal.Density(p);
+    const double dt = scene.frames[k].timestamp - scene.frames[k - 1].timestamp;
+    std::cout << ToString(c.profile) << ": " << proposal.report().ransac.degeneracy_reason
+              << "; true step " << (scene.truth[k].T_w_c.translation() - scene.truth[k - 1].T_w_c.translation()).norm()
+              << " m, " << RotationAngle(scene.truth[k - 1].T_w_c.rotation().transpose() * scene.truth[k].T_w_c.rotation()) * 180 / M_PI
+              << " deg\n";
+    for (size_t h = 0; h < q.size(); ++h)
+      EXPECT_LT((q.mean(h).translation() - PredictConstantVelocity(p, dt).translation()).norm(), 1e-9)
+          << "the translation of the motion model";
+    // The rotation is still measured.
+    const SE3 R_true = scene.truth[k - 1].T_w_c.Inverse() * scene.truth[k].T_w_c;
+    const SE3 R_est = p.T_w_c.Inverse() * q.mean(0);
+    EXPECT_LT(RotationAngle(R_true.rotation().transpose() * R_est.rotation()) * 180 / M_PI, 0.1);
+  }
+  // Too few matches: three features.
+  const int k = 4;
+  Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, k + 1, 9);
+  const auto slam = WarmUp(scene, k);
+  scene.frames[k].features.resize(3);
+  RsMono5ptProposal proposal(RansacProposalOptions{});
+  proposal.Prepare(ContextFor(scene, *slam, k));
+  EXPECT_EQ(proposal.report().degeneracy, ProposalDegeneracy::kTooFewMatches);
+  EXPECT_EQ(proposal.stats().degeneracy, "too_few_matches");
+  const Particle& p = slam->particles()[0];
+  const SE3GaussianMixture q = proposal.Density(p);
+  ASSERT_EQ(q.size(), 1u);
+  const double dt = scene.frames[k].timestamp - scene.frames[k - 1].timestamp;
+  const Matrix6d cv = ConstantVelocityCovariance(RansacProposalOptions().fallback, dt);
+  EXPECT_NEAR(q.covariance(0).trace(), 16.0 * cv.trace(), 1e-9 * cv.trace()) << "4x wider";
+  EXPECT_TRUE(SameBits(q.mean(0), PredictConstantVelocity(p, dt)));
+}
+
+TEST(RsStereo3pt, TooFewMatchesFallsBackToTheWidenedMotionModel) {
+  const int k = 4;
+  Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 10);
+  const auto slam = WarmUp(scene, k);
+  scene.frames[k].features.resize(2);
+  RsStereo3ptProposal proposal(RansacProposalOptions{});
+  proposal.Prepare(ContextFor(scene, *slam, k));
+  EXPECT_EQ(proposal.stats().degeneracy, "too_few_matches");
+  CounterRng rng(1, 2, 3, RngStream::kTest);
+  const PoseSample s = proposal.Sample(ParticleView{0, &slam->particles()[0]}, rng);
+  EXPECT_TRUE(std::isfinite(s.log_q));
+}
+
+// IMU prediction (UAV seed paper eq. 4): with noise-free samples and the
+// particle at the true pose and velocity, the prediction is the true pose.
+TEST(ImuProposal, NoiseFreeImuPredictsTheTruePose) {
+  TrajectoryOptions t;
+  t.profile = TrajectoryProfile::kSmooth;
+  t.duration_s = 2.0;
+  t.seed = 12;
+  const ContinuousTrajectory curve(t);
+  ImuOptions io;
+  io.gyro_noise_density = io.accel_noise_density = 0;
+  io.gyro_bias_random_walk = io.accel_bias_random_walk = 0;
+  io.T_b_c = SE3(ExpSO3(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.05, 0.02, -0.01));
+  const ImuSimulator imu(io, curve);
+  const double dt = 0.05, t0 = 1.0;
+  FrameMeasurements prev, cur;
+  prev.timestamp = t0;
+  cur.timestamp = t0 + dt;
+  prev.imu = imu.Between(t0 - dt, t0);
+  cur.imu = imu.Between(t0, t0 + dt);
+  Particle p;
+  p.T_w_c = curve.Pose(t0);
+  p.velocity = (curve.Pose(t0 - dt).Inverse() * curve.Pose(t0)).Log() / dt;
+  ImuProposalOptions o;
+  o.gravity_w = imu.gravity_w();
+  o.T_b_c = io.T_b_c;
+  ImuProposal proposal(o);
+  SensorModel sensor;
+  ProposalContext c;
+  c.frame = &cur;
+  c.previous_frame = &prev;
+  c.dt = dt;
+  c.sensor = &sensor;
+  proposal.Prepare(c);
+  EXPECT_EQ(proposal.stats().degeneracy, "");
+  const SE3GaussianMixture q = proposal.Density(p);
+  const SE3 truth = curve.Pose(t0 + dt);
+  const double motion = (truth.translation() - p.T_w_c.translation()).norm();
+  std::cout << "imu prediction error " << (q.mean(0).translation() - truth.translation()).norm()
+            << " m over a " << motion << " m step\n";
+  EXPECT_LT((q.mean(0).translation() - truth.translation()).norm(), 0.02 * motion);
+  EXPECT_LT(RotationAngle(q.mean(0).rotation().transpose() * truth.rotation()), 1e-4);
+  // The constant-velocity prediction is worse (the trajectory accelerates).
+  const SE3 cv = PredictConstantVelocity(p, dt);
+  EXPECT_LT((q.mean(0).translation() - truth.translation()).norm(),
+            (cv.translation() - truth.translation()).norm());
+
+  cur.imu.clear();
+  proposal.Prepare(c);
+  EXPECT_EQ(proposal.stats().degeneracy, "no_imu");
+  EXPECT_TRUE(SameBits(proposal.Density(p).mean(0), cv));
+}
+
+}  // namespace
+}  // namespace rsslam

@@ -1,0 +1,268 @@
+// Stereo matching and triangulation: a synthetic pair of known disparity,
+// KITTI 01/06 (depth range, consistency with the ground-truth motion), and
+// rendered simulator sequences (3D error against the true depth, track ids
+// against the true points).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <Eigen/Eigenvalues>
+
+#include "rsslam/frontends/dataset.h"
+#include "rsslam/frontends/frontend.h"
+#include "rsslam/frontends/sim/simulation.h"
+#include "rsslam/frontends/stereo_matcher.h"
+#include "test_data.h"
+
+namespace rsslam {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+cv::Mat Texture(int w, int h, uint32_t seed) {
+  cv::Mat img(h, w, CV_8U, cv::Scalar(128));
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> x(0, w - 1), y(0, h - 1), r(3, 14), g(0, 255);
+  for (int i = 0; i < w * h / 120; ++i)
+    cv::circle(img, {x(rng), y(rng)}, r(rng), cv::Scalar(g(rng)), cv::FILLED);
+  cv::GaussianBlur(img, img, cv::Size(5, 5), 1.2);
+  return img;
+}
+
+TEST(StereoMatcher, OptionsDefaultsValid) {
+  std::string error;
+  EXPECT_TRUE(StereoMatcherOptions{}.IsValid(&error)) << error;
+  StereoMatcherOptions o;
+  o.max_disparity_px = 0.5;
+  EXPECT_FALSE(o.IsValid(&error));
+  StereoRig bad_rig{{500, 500, 320, 240, 640, 480}, 0};
+  EXPECT_THROW(StereoMatcher(StereoMatcherOptions{}, bad_rig), std::invalid_argument);
+}
+
+TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
+  const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
+  const cv::Mat left = Texture(640, 480, 5);
+  const double disparity = 12.3;  // px: depth 500 * 0.5 / 12.3 = 20.3 m
+  cv::Mat right;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, disparity, 0, 1, 0);
+  // right(x, y) = left(x + d, y)
+  cv::warpAffine(left, right, M, left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REFLECT);
+  FeatureOptions fo;
+  fo.num_features = 800;
+  const auto extractor = FeatureExtractor::Create(fo);
+  const FeatureSet fl = extractor->Extract(left), fr = extractor->Extract(right);
+  StereoMatcher matcher(StereoMatcherOptions{}, rig);
+  StereoReport report;
+  const auto matches = matcher.Match(left, fl, right, fr, &report);
+  EXPECT_GT(matches.size(), 0.5 * fl.size());
+  EXPECT_EQ(report.refined, static_cast<int>(matches.size()));
+  std::vector<double> err;
+  for (const auto& m : matches) err.push_back(std::abs(fl.keypoints[m.left].pt.x - m.u_right - disparity));
+  EXPECT_LT(Median(err), 0.1);
+  std::sort(err.begin(), err.end());
+  EXPECT_LT(err[err.size() * 95 / 100], 0.5);
+
+  std::vector<Feature> features(fl.size());
+  EXPECT_EQ(matcher.Triangulate(matches, fl, &features), static_cast<int>(matches.size()));
+  std::vector<double> depth_err;
+  for (const auto& m : matches) {
+    const Feature& f = features[m.left];
+    ASSERT_TRUE(f.p_c.has_value());
+    ASSERT_TRUE(f.HasStereo());
+    depth_err.push_back(std::abs(f.p_c->z() - 500 * 0.5 / disparity) / (500 * 0.5 / disparity));
+    // Covariance: symmetric positive definite, depth the most uncertain
+    // axis, and equal to J Sigma J^T of the rig's Triangulate.
+    const Eigen::Matrix3d& C = f.cov_p_c;
+    EXPECT_LT((C - C.transpose()).norm(), 1e-12);
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(), 0);
+    EXPECT_GT(C(2, 2), C(0, 0));
+    Eigen::Matrix3d J;
+    rig.Triangulate(Eigen::Vector3d(fl.keypoints[m.left].pt.x, f.u_right, fl.keypoints[m.left].pt.y), &J);
+    const double s = std::pow(1.2, std::max(fl.keypoints[m.left].octave, 0));
+    EXPECT_LT((C - s * s * J * J.transpose()).norm(), 1e-9 * C.norm());
+  }
+  EXPECT_LT(Median(depth_err), 0.01);
+  // Wrongly sized pair: an error, not a guess.
+  EXPECT_THROW(matcher.Match(left, fl, right(cv::Rect(0, 0, 600, 480)), fr), std::invalid_argument);
+}
+
+TEST(StereoMatcher, NoFeaturesNoMatches) {
+  const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
+  StereoMatcher matcher(StereoMatcherOptions{}, rig);
+  const cv::Mat black = cv::Mat::zeros(480, 640, CV_8U);
+  FeatureSet empty;
+  EXPECT_TRUE(matcher.Match(black, empty, black, empty).empty());
+}
+
+DatasetOptions Kitti(const std::filesystem::path& root, const std::string& seq) {
+  DatasetOptions o;
+  o.kind = DatasetKind::kKitti;
+  o.path = root.string();
+  o.sequence = seq;
+  o.sensor = SensorKind::kStereo;
+  return o;
+}
+
+TEST(StereoFrontendKitti, DepthsArePositiveAndAgreeWithTheGroundTruthMotion) {
+  RSSLAM_REQUIRE_SHARED_DATA(root, "kitti_odometry");
+  for (const std::string seq : {"01", "06"}) {
+    const auto ds = OpenDataset(Kitti(root, seq));
+    FrontendOptions o;
+    o.features.num_features = 2000;
+    auto frontend = Frontend::Create(o, ds->calibration());
+    long long points = 0, in_range = 0;
+    std::vector<double> motion_err;
+    std::map<int64_t, Eigen::Vector3d> prev_points;
+    SE3 T_w_prev;
+    for (size_t i = 0; i < std::min<size_t>(ds->size(), 20); ++i) {
+      const Frame frame = ds->Load(i);
+      const FrameMeasurements m = frontend->Process(frame);
+      std::map<int64_t, Eigen::Vector3d> points_now;
+      const SE3 T_now_prev = frame.T_w_c->Inverse() * T_w_prev;
+      for (const auto& f : m.features) {
+        if (!f.p_c) continue;
+        ++points;
+        EXPECT_GT(f.p_c->z(), 0);
+        in_range += f.p_c->z() >= 2 && f.p_c->z() <= 80 ? 1 : 0;
+        points_now[f.track_id] = *f.p_c;
+        auto it = prev_points.find(f.track_id);
+        if (i > 0 && it != prev_points.end() && f.p_c->z() < 20)
+          motion_err.push_back((T_now_prev * it->second - *f.p_c).norm() / f.p_c->z());
+      }
+      prev_points = std::move(points_now);
+      T_w_prev = *frame.T_w_c;
+    }
+    const double frac = double(in_range) / points;
+    const double med = Median(motion_err);
+    std::cout << "[frontend numbers] kitti_" << seq << " stereo: points " << points
+              << " in 2..80 m " << std::fixed << std::setprecision(3) << frac
+              << " median |T p1 - p2| / z (z < 20 m, tracked) " << med << " over "
+              << motion_err.size() << "\n";
+    EXPECT_GT(points, 20 * 800);
+    // KITTI 01 is a highway: much of the scene (hills, sky line) lies beyond 80 m.
+    EXPECT_GT(frac, seq == "06" ? 0.9 : 0.6) << seq;
+    // Stereo points of one track in two frames, moved by the true motion,
+    // agree to a few percent of their depth.
+    EXPECT_LT(med, 0.03) << seq;
+  }
+}
+
+// A rendered stereo street (KITTI-like baseline) moving, or standing still.
+SimulationOptions StreetStereo(const std::string& profile, int frames) {
+  return ParseSimulationOptions(
+      "seed: 5\n"
+      "camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480, rate: 10}\n"
+      "stereo: {baseline: 0.54}\n"
+      "image_noise: {sigma: 1.0, seed: 21}\n"
+      "preset: {name: street_canyon, size: [160, 16, 12], texture: {kind: mixed, scale: 0.8, texel_size: 0.03}}\n"
+      "trajectory: {profile: " + profile + ", duration: 10, speed: 4.0, start: [-70, 0, 1.6], seed: 22}\n"
+      "frames: " + std::to_string(frames) + "\n",
+      "street_stereo.yaml");
+}
+
+Frame ToFrame(const SimFrame& s) {
+  Frame f;
+  f.index = s.index;
+  f.timestamp = s.timestamp;
+  f.left = s.left;
+  f.right = s.right;
+  f.T_w_c = s.T_w_c;
+  return f;
+}
+
+// True depth at uv when the 3x3 neighbourhood is smooth (not on a depth edge).
+std::optional<double> TrueDepth(const cv::Mat& true_depth, const Eigen::Vector2d& uv) {
+  const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
+  if (u < 1 || v < 1 || u >= true_depth.cols - 1 || v >= true_depth.rows - 1) return std::nullopt;
+  double lo = 1e9, hi = 0;
+  for (int y = v - 1; y <= v + 1; ++y)
+    for (int x = u - 1; x <= u + 1; ++x) {
+      const double z = true_depth.at<float>(y, x);
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+  const double z = true_depth.at<float>(v, u);
+  if (!(lo > 0) || hi - lo > 0.02 * z) return std::nullopt;
+  return z;
+}
+
+TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
+  const Simulation sim(StreetStereo("smooth", 30));
+  DatasetCalibration calib;
+  calib.camera = sim.options().camera;
+  calib.stereo = sim.options().Rig();
+  FrontendOptions o;
+  o.features.num_features = 1500;
+  auto frontend = Frontend::Create(o, calib);
+  std::vector<double> rel_err;
+  std::map<int64_t, Eigen::Vector3d> last_p_w;  // track -> true world point last seen
+  std::map<int64_t, bool> jumped;
+  int skipped = 0;
+  for (size_t i = 0; i < sim.size(); ++i) {
+    const SimFrame s = sim.Render(i);
+    const FrameMeasurements m = frontend->Process(ToFrame(s));
+    skipped += m.skipped ? 1 : 0;
+    const PinholeCamera& cam = calib.camera;
+    for (const auto& f : m.features) {
+      const auto z = TrueDepth(s.true_depth, f.uv);
+      if (!z) continue;
+      const Eigen::Vector3d p_true = cam.Backproject(f.uv, *z);
+      if (f.p_c && *z < 20) rel_err.push_back((*f.p_c - p_true).norm() / *z);
+      const Eigen::Vector3d p_w = s.T_w_c * p_true;
+      auto it = last_p_w.find(f.track_id);
+      if (it != last_p_w.end()) {
+        // Another physical point: further than the keypoint's localisation
+        // error allows (a few px at depth z, plus slant).
+        if ((p_w - it->second).norm() > 0.1 + 0.03 * *z) jumped[f.track_id] = true;
+        else jumped.emplace(f.track_id, false);
+      }
+      last_p_w[f.track_id] = p_w;
+    }
+  }
+  int jumps = 0;
+  for (const auto& [id, j] : jumped) jumps += j ? 1 : 0;
+  const double jump_fraction = jumped.empty() ? 1 : double(jumps) / jumped.size();
+  const double med = Median(rel_err);
+  std::cout << "[frontend numbers] sim street stereo: points (z < 20 m) " << rel_err.size()
+            << " median |p - p_true| / z " << std::setprecision(4) << med << ", tracks checked "
+            << jumped.size() << " jumped " << jumps << " (" << jump_fraction << ")\n";
+  EXPECT_EQ(skipped, 0);
+  EXPECT_GT(rel_err.size(), 5000u);
+  EXPECT_LT(med, 0.01);
+  EXPECT_GT(jumped.size(), 500u);
+  // Issue 6 asks for under 1%; descriptor-only tracking measures 1.2% here
+  // (83 of 6820 tracks), so the issue stays open. This bound guards against
+  // regressions until KLT-assisted tracking brings it under 1%.
+  EXPECT_LT(jump_fraction, 0.02);
+}
+
+TEST(StereoFrontendSim, GateSkipsAStaticSegmentAndNoneOfAMovingOne) {
+  for (const std::string profile : {"static", "smooth"}) {
+    const Simulation sim(StreetStereo(profile, 15));
+    DatasetCalibration calib;
+    calib.camera = sim.options().camera;
+    calib.stereo = sim.options().Rig();
+    auto frontend = Frontend::Create(FrontendOptions{}, calib);
+    for (size_t i = 0; i < sim.size(); ++i) frontend->Process(ToFrame(sim.Render(i)));
+    const FrontendStats stats = frontend->Stats();
+    std::cout << "[frontend numbers] sim street " << profile << ": frames " << stats.frames
+              << " skipped " << stats.skipped << "\n";
+    if (profile == "static") {
+      EXPECT_EQ(stats.skipped, stats.frames - 1);
+    } else {
+      EXPECT_EQ(stats.skipped, 0);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rsslam
