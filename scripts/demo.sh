@@ -20,7 +20,11 @@ echo "== simulate: room with a loop, stereo + IMU (EuRoC layout)"
 "$rsslam" simulate experiments/worlds/room_loop.yaml --out "$out/room_loop" --frames 200
 
 echo "== plot"
-python3 experiments/plots/plot_trajectories.py \
+# Debian's interpreter has python3-matplotlib; a python3 earlier on PATH
+# (pyenv, conda) may not.
+python=/usr/bin/python3
+[[ -x $python ]] || python=python3
+"$python" experiments/plots/plot_trajectories.py \
   "$out/street_erratic/poses/00.txt:street_erratic (ground truth)" --plane xy \
   --title "Simulated street, erratic profile" --out "$out/street_erratic.png"
 echo "demo outputs in $out/"
