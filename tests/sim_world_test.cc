@@ -203,6 +203,17 @@ TEST(SimWorldFile, NegativeBaselineIsAnError) {
   EXPECT_EQ(ExpectError(text, {"'stereo.baseline'", "positive", "-0.1"}), 3);
 }
 
+TEST(SimWorldFile, SeedsTakeTheFullUnsignedRangeAndRejectNegatives) {
+  // A derived seed written back into a config is often above 2^63.
+  const SimulationOptions o = ParseSimulationOptions(
+      "preset: {name: room}\ntrajectory:\n  profile: loop\n  seed: 18446744073709551615\n",
+      "big.yaml");
+  EXPECT_EQ(o.trajectory.seed, 18446744073709551615ull);
+  EXPECT_EQ(ExpectError("preset: {name: room}\ntrajectory:\n  profile: loop\n  seed: -3\n",
+                        {"'trajectory.seed'", "non-negative integer seed", "-3"}),
+            4);
+}
+
 TEST(SimWorldFile, EmptyWorldIsAnError) {
   ExpectError("seed: 3\ncamera: {fx: 400, fy: 400}\n", {"empty", "preset", "planes", "boxes"});
 }

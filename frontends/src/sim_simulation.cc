@@ -122,11 +122,19 @@ class Section {
       Fail(key, "expected an integer, got " + Text(key));
     }
   }
+  // Seeds are full 64-bit unsigned values (derived seeds written back by a
+  // config are often above 2^63), so they are not read through Int().
   uint64_t Seed(const std::string& key, uint64_t def) const {
     if (!Has(key)) return def;
-    const int64_t v = Int(key, 0);
-    if (v < 0) Fail(key, "expected a non-negative integer seed");
-    return static_cast<uint64_t>(v);
+    const YAML::Node n = node_[key];
+    const std::string text = n.IsScalar() ? n.Scalar() : std::string();
+    if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+      Fail(key, "expected a non-negative integer seed, got " + Text(key));
+    try {
+      return n.as<uint64_t>();
+    } catch (const YAML::Exception&) {
+      Fail(key, "expected a seed below 2^64, got " + Text(key));
+    }
   }
   bool Bool(const std::string& key, bool def) const {
     if (!Has(key)) return def;
