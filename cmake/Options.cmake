@@ -1,5 +1,5 @@
 # Compile options shared by the project's own targets, linked PRIVATE so that
-# nothing leaks into a consumer's build. Never -march=native: Debian's OpenGV
+# nothing leaks into a consumer's build. No architecture flag (-march=...): Debian's OpenGV
 # is generic x86-64 and mixing the two breaks Eigen's alignment assumptions.
 add_library(rsslam_options INTERFACE)
 target_compile_features(rsslam_options INTERFACE cxx_std_17)
