@@ -315,6 +315,37 @@ TEST(FastSlam, LandmarksNeverObservedAgainWhileInViewAreDeleted) {
   }
 }
 
+// A proposal that declares every frame degenerate, to check that the filter
+// passes the proposal's word on to the step summary.
+class DegenerateOdometryProposal : public NoisyOdometryProposal {
+ public:
+  using NoisyOdometryProposal::NoisyOdometryProposal;
+  ProposalStats stats() const override {
+    ProposalStats s;
+    s.degeneracy = "standstill";
+    return s;
+  }
+};
+
+TEST(FastSlam, StepSummaryCarriesTheProposalsDegeneracy) {
+  Scenario sc = MakeStereoScenario(5, 0.0, 100, 7);
+  FastSlamOptions options;
+  options.num_particles = 5;
+  options.num_threads = 1;
+  FastSlam normal(options, sc.sensor, std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01, 0.002));
+  FastSlam degenerate(options, sc.sensor,
+                      std::make_shared<DegenerateOdometryProposal>(sc.truth, 0.01, 0.002));
+  normal.Initialize(sc.truth[0].T_w_c);
+  degenerate.Initialize(sc.truth[0].T_w_c);
+  for (int i = 0; i < 5; ++i) {
+    const StepSummary a = normal.Step(sc.sim->Frame(i), sc.truth[i].T_w_c);
+    const StepSummary b = degenerate.Step(sc.sim->Frame(i), sc.truth[i].T_w_c);
+    if (i == 0) continue;  // the first frame defines the world: no proposal
+    EXPECT_EQ(a.degeneracy, "") << i;
+    EXPECT_EQ(b.degeneracy, "standstill") << i;
+  }
+}
+
 TEST(FastSlam, WritesTheBestMapAsPly) {
   Scenario sc = MakeStereoScenario(3, 0.0, 50, 2);
   FastSlamOptions options;

@@ -412,6 +412,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     const ProposalStats stats = proposal_->stats();
     summary.num_hypotheses = stats.num_hypotheses;
     summary.inlier_ratio = stats.inlier_ratio;
+    summary.degeneracy = stats.degeneracy;
   }
   const auto t1 = std::chrono::steady_clock::now();
 

@@ -2,6 +2,8 @@
 // of steps.csv).
 #pragma once
 
+#include <string>
+
 #include <limits>
 
 #include "rsslam/core/se3.h"
@@ -26,6 +28,9 @@ struct StepSummary {
   // Proposal.
   int num_hypotheses = 0;
   double inlier_ratio = 0;
+  // Why the proposal found this frame degenerate (standstill, pure rotation,
+  // too few matches, ...); empty when it was not (ProposalStats::degeneracy).
+  std::string degeneracy;
 
   // Landmarks of the best particle this step.
   int best_particle = 0;
