@@ -74,12 +74,7 @@ double PrintedValue(const std::string& out, const std::string& name) {
   return std::stod(m[2]);
 }
 
-std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using ::rsslam::testing::ReadText;
 
 double RelativeError(double value, double expected) {
   return std::abs(value - expected) / std::abs(expected);
@@ -94,7 +89,7 @@ TEST(EvalCli, ReproducesEvoApeOnKitti00) {
                               " --format kitti --align se3 --json " + Quote(json),
                           dir);
   ASSERT_EQ(run.status, 0) << run.err;
-  const std::string j = ReadFile(json);
+  const std::string j = ReadText(json);
   EXPECT_LT(RelativeError(JsonValue(j, "rmse"), 1.3034497145650266), 1e-6);
   EXPECT_LT(RelativeError(JsonValue(j, "mean"), 1.1569971285389768), 1e-6);
   EXPECT_LT(RelativeError(JsonValue(j, "median"), 1.065624769555848), 1e-6);
@@ -116,7 +111,7 @@ TEST(EvalCli, ReproducesEvoRpe10MetresOnKitti00) {
                               " --metric rpe --delta 10 --delta-unit m --json " + Quote(json),
                           dir);
   ASSERT_EQ(run.status, 0) << run.err;
-  const std::string j = ReadFile(json);
+  const std::string j = ReadText(json);
   EXPECT_LT(RelativeError(JsonValue(j, "rmse"), 0.22626134329310163), 1e-6);
   EXPECT_LT(RelativeError(JsonValue(j, "mean"), 0.16901737200653275), 1e-6);
   EXPECT_LT(RelativeError(JsonValue(j, "median"), 0.13848432516645606), 1e-6);
@@ -130,12 +125,12 @@ TEST(EvalCli, KittiMetricAndDrift) {
       "--ref " + Quote(data / "KITTI_00_gt.txt") + " --est " + Quote(data / "KITTI_00_ORB.txt");
   const CliRun kitti = RunEval(files + " --metric kitti --json " + Quote(dir.path() / "k.json"), dir);
   ASSERT_EQ(kitti.status, 0) << kitti.err;
-  const double t = JsonValue(ReadFile(dir.path() / "k.json"), "translation_percent");
+  const double t = JsonValue(ReadText(dir.path() / "k.json"), "translation_percent");
   EXPECT_GT(t, 0.1);
   EXPECT_LT(t, 2.0);
   const CliRun drift = RunEval(files + " --metric drift --json " + Quote(dir.path() / "d.json"), dir);
   ASSERT_EQ(drift.status, 0) << drift.err;
-  const std::string d = ReadFile(dir.path() / "d.json");
+  const std::string d = ReadText(dir.path() / "d.json");
   EXPECT_NEAR(JsonValue(d, "drift_percent"),
               100 * JsonValue(d, "end_point_error") / JsonValue(d, "path_length"), 1e-12);
 }

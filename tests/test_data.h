@@ -6,7 +6,10 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 #include <unistd.h>
 
 namespace rsslam::testing {
@@ -20,6 +23,22 @@ inline std::filesystem::path SharedDataDir() {
 inline std::filesystem::path SharedDataPath(const std::string& relative) {
   const auto p = SharedDataDir() / relative;
   return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+// The whole file as text (binary read; empty when it cannot be opened).
+inline std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// The lines of `text`, without their newlines.
+inline std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::stringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
 }
 
 // A per-test temporary folder, removed at destruction.
