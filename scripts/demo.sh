@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds, and runs the demo on worlds
+# The main job: installs what is missing, builds, and runs the demo on a world
 # the simulator makes (no downloaded data needed). Outputs go to out/demo/.
 #
-# Today the demo renders the ready worlds into standard dataset layouts
-# (KITTI stereo for the street, EuRoC stereo + IMU for the room), reads them
-# and plots their ground truth; the SLAM runs and their evaluation join it as
-# `rsslam run` lands (issue 10).
+# RS-SLAM on the rendered street canyon (experiments/worlds/street_erratic.yaml,
+# erratic driving, 151 frames at 640x480): stereo with the 3-point RANSAC
+# proposal and monocular with the 5-point one, 100 particles each, through the
+# whole pipeline (render -> ORB frontend -> FastSLAM). Then the metrics and the
+# figures (trajectory against ground truth, error and ESS over time, time per
+# stage).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -14,17 +16,28 @@ rsslam="$BUILD_DIR/experiments/rsslam"
 out=out/demo
 mkdir -p "$out"
 
-echo "== simulate: street canyon, erratic driving, stereo (KITTI layout)"
-"$rsslam" simulate experiments/worlds/street_erratic.yaml --out "$out/street_erratic"
-echo "== simulate: room with a loop, stereo + IMU (EuRoC layout)"
-"$rsslam" simulate experiments/worlds/room_loop.yaml --out "$out/room_loop" --frames 200
+echo "== RS-SLAM stereo (rs_stereo_3pt) on the simulated street"
+"$rsslam" run experiments/configs/demo_street_stereo.yaml --out "$out/street_stereo"
+echo "== RS-SLAM monocular (rs_mono_5pt) on the same street"
+"$rsslam" run experiments/configs/demo_street_mono.yaml --out "$out/street_mono"
 
-echo "== plot"
 # Debian's interpreter has python3-matplotlib; a python3 earlier on PATH
 # (pyenv, conda) may not.
 python=/usr/bin/python3
 [[ -x $python ]] || python=python3
-"$python" experiments/plots/plot_trajectories.py \
-  "$out/street_erratic/poses/00.txt:street_erratic (ground truth)" --plane xy \
-  --title "Simulated street, erratic profile" --out "$out/street_erratic.png"
+echo "== metrics"
+"$python" - "$out" <<'PY'
+import json, sys
+print(f"{'run':<16}{'frames':>8}{'ATE SE3 [m]':>13}{'ATE Sim3 [m]':>14}{'drift %':>9}{'fps':>7}")
+for run in ("street_stereo", "street_mono"):
+    m = json.load(open(f"{sys.argv[1]}/{run}/metrics.json"))
+    get = lambda k: m.get(k, {}).get("rmse", float("nan"))
+    print(f"{run:<16}{m['frames']:>8}{get('ate_se3'):>13.3f}{get('ate_sim3'):>14.3f}"
+          f"{m.get('drift_percent', float('nan')):>9.2f}{m['fps']:>7.1f}")
+PY
+echo "== plots"
+"$python" experiments/plots/plot_run.py "$out/street_stereo:rs_stereo_3pt" \
+  --title "RS-SLAM stereo, simulated street (erratic)" --out "$out/street_stereo.png"
+"$python" experiments/plots/plot_run.py "$out/street_mono:rs_mono_5pt" --sim3 \
+  --title "RS-SLAM monocular, simulated street (erratic)" --out "$out/street_mono.png"
 echo "demo outputs in $out/"

@@ -250,6 +250,7 @@ TEST(FrontendRealData, EurocStandingStillIsGated) {
   const auto ds = OpenDataset(Euroc(root));
   FrontendOptions o;
   o.sensor = SensorKind::kStereo;
+  o.gate.enabled = true;
   const RunSummary gated = RunFrontend(*ds, o, ds->name() + " gate on");
   // The MAV stands still (1.7 cm over the clip): nearly every frame is gated.
   EXPECT_GT(gated.stats.skipped, 0.8 * ds->size());
@@ -271,7 +272,9 @@ TEST(FrontendRealData, EurocStandingStillIsGated) {
 TEST(FrontendRealData, RepeatedImageIsGated) {
   RSSLAM_REQUIRE_SHARED_DATA(root, "kitti_odometry");
   const auto ds = OpenDataset(Kitti(root, "06"));
-  auto frontend = Frontend::Create(KittiFrontend(), ds->calibration());
+  FrontendOptions options = KittiFrontend();
+  options.gate.enabled = true;
+  auto frontend = Frontend::Create(options, ds->calibration());
   Frame f = ds->Load(10);
   int skipped = 0;
   for (int i = 0; i < 5; ++i) {

@@ -124,11 +124,29 @@ TEST(Umeyama, MirroredPointsGiveARotationNotAReflection) {
 }
 
 TEST(Umeyama, DegenerateInputFails) {
+  std::vector<Eigen::Vector3d> same = {{1, 2, 3}, {1, 2, 3}, {1, 2, 3}};
+  EXPECT_FALSE(UmeyamaAlignment(same, same, true).success);
   std::vector<Eigen::Vector3d> line = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}};
-  EXPECT_FALSE(UmeyamaAlignment(line, line, true).success);
   std::vector<Eigen::Vector3d> two = {{0, 0, 0}, {1, 2, 3}};
   EXPECT_FALSE(UmeyamaAlignment(two, two, false).success);
   EXPECT_THROW(UmeyamaAlignment(two, line, false), std::invalid_argument);
+}
+
+// A straight path (collinear positions, e.g. a straight drive): the rotation
+// about the line is free, but the alignment, and so the ATE, is still defined.
+TEST(Umeyama, CollinearPointsAlignWithAFreeRotationAboutTheLine) {
+  std::vector<Eigen::Vector3d> from, to;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).matrix();
+  for (int i = 0; i < 6; ++i) {
+    from.emplace_back(0.5 * i, 0, 0);
+    to.push_back(2.0 * (R * from.back()) + Eigen::Vector3d(1, -2, 4));
+  }
+  const UmeyamaResult r = UmeyamaAlignment(from, to, true);
+  ASSERT_TRUE(r.success);
+  EXPECT_TRUE(IsRotation(r.T_to_from.R, 1e-12));
+  EXPECT_NEAR(r.T_to_from.scale, 2.0, 1e-12);
+  for (size_t i = 0; i < from.size(); ++i)
+    EXPECT_LT((r.T_to_from * from[i] - to[i]).norm(), 1e-12) << i;
 }
 
 TEST(Ate, ZeroAfterAligningATransformedCopy) {

@@ -251,7 +251,9 @@ TEST(StereoFrontendSim, GateSkipsAStaticSegmentAndNoneOfAMovingOne) {
     DatasetCalibration calib;
     calib.camera = sim.options().camera;
     calib.stereo = sim.options().Rig();
-    auto frontend = Frontend::Create(FrontendOptions{}, calib);
+    FrontendOptions options;
+    options.gate.enabled = true;
+    auto frontend = Frontend::Create(options, calib);
     for (size_t i = 0; i < sim.size(); ++i) frontend->Process(ToFrame(sim.Render(i)));
     const FrontendStats stats = frontend->Stats();
     std::cout << "[frontend numbers] sim street " << profile << ": frames " << stats.frames

@@ -110,8 +110,8 @@ TEST_F(SweepTest, UnknownPathsAndBadValuesFailBeforeAnyRun) {
     std::vector<std::string> words;
   };
   const std::vector<Case> cases = {
-      {"  estimator.proposal: [rs_mono_5pt]\n", 3,
-       {"estimator.proposal", "'proposal'", "valid keys: kind"}},
+      {"  estimator.propsal: [rs_mono_5pt]\n", 3,
+       {"estimator.propsal", "'propsal'", "valid keys: kind, proposal"}},
       {"  seeds.filtre: [1]\n", 3, {"seeds.filtre", "valid keys: simulation, noise, filter"}},
       {"  seeds.filter.x: [1]\n", 3, {"'seeds.filter' is a value"}},
       {"  seeds.filter: [1, two]\n", 3, {"'seeds.filter'", "a non-negative integer", "two"}},
@@ -238,10 +238,10 @@ TEST_F(SweepTest, CommandLine) {
   EXPECT_THAT(output, HasSubstr("kind=fastslam__filter=1  estimator.kind=fastslam  seeds.filter=1"));
   EXPECT_FALSE(fs::exists(tmp_.path() / "cli"));
 
-  WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  estimator.proposal: [a]\n");
+  WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  estimator.propsal: [a]\n");
   EXPECT_EQ(run(Path("bad.yaml") + " --out " + Path("cli"), &output), 2);
   EXPECT_THAT(output, HasSubstr("bad.yaml:3"));
-  EXPECT_THAT(output, HasSubstr("valid keys: kind"));
+  EXPECT_THAT(output, HasSubstr("valid keys: kind, proposal"));
 
   const std::string script = "/bin/sh " + Path("run.sh") + " \"$1\" \"$2\" \"$(basename \"$2\")\" " +
                              Path("cli.calls") + " " + Path("cli.active");

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "rsslam/core/frame_measurements.h"
+#include "rsslam/experiments/config_options.h"
 
 namespace rsslam {
 
@@ -65,6 +66,8 @@ DatasetOptions DatasetConfig::ReaderOptions() const {
 }
 
 bool DatasetConfig::IsValid(std::string* error) const {
+  // The simulator's world file (path) is checked when the run opens it:
+  // a base config for sweeps may leave it to the grid.
   if (kind != DatasetSource::kSim && !ReaderOptions().IsValid(error)) return false;
   if (camera.has_value()) {
     std::string why;
@@ -109,12 +112,31 @@ void BindTumOptions(Binder& b, TumOptions* o) {
   b.Field("undistort", &o->undistort, "undistort colour and depth with the camera's distortion");
 }
 
+bool EstimatorConfig::IsValid(std::string* error) const {
+  std::string why;
+  if (!fastslam.IsValid(&why)) {
+    if (error) *error = "fastslam: " + why;
+    return false;
+  }
+  if (!proposals.IsValid(&why)) {
+    if (error) *error = "proposals: " + why;
+    return false;
+  }
+  return true;
+}
+
+void BindSimDatasetConfig(Binder& b, SimDatasetConfig* s) {
+  b.Field("render", &s->render,
+          "true: images through the frontend; false: feature-level measurements");
+  b.Section("features", &s->features, BindFeatureSimOptions, "render: false only");
+}
+
 void BindDatasetConfig(Binder& b, DatasetConfig* d) {
   b.Enum("kind", &d->kind, ToString, DatasetSourceFromString,
          {DatasetSource::kKitti, DatasetSource::kEuroc, DatasetSource::kTumRgbd,
           DatasetSource::kSim},
          "frame source");
-  b.Field("path", &d->reader.path, "dataset folder");
+  b.Field("path", &d->reader.path, "dataset folder; sim: the world file");
   b.Field("sequence", &d->reader.sequence, "KITTI: \"00\"..\"21\"; EuRoC/TUM: optional sub-folder");
   b.Enum("sensor", &d->reader.sensor, ToString, SensorKindFromString,
          {SensorKind::kMono, SensorKind::kStereo, SensorKind::kRgbd});
@@ -125,12 +147,17 @@ void BindDatasetConfig(Binder& b, DatasetConfig* d) {
              "replaces the dataset's calibration; ~ = use the dataset's");
   b.Section("euroc", &d->reader.euroc, BindEurocOptions);
   b.Section("tum", &d->reader.tum, BindTumOptions);
+  b.Section("sim", &d->sim, BindSimDatasetConfig, "kind: sim only");
   b.CheckValid(d);
 }
 
 void BindEstimatorConfig(Binder& b, EstimatorConfig* e) {
   b.Enum("kind", &e->kind, ToString, EstimatorKindFromString,
          {EstimatorKind::kFastSlam, EstimatorKind::kEkf1Point, EstimatorKind::kRgbdGraph});
+  b.Enum("proposal", &e->proposal, ToString, ProposalTypeFromString, AllProposalTypes(),
+         "FastSLAM's proposal distribution");
+  b.Section("fastslam", &e->fastslam, BindFastSlamOptions, "kind: fastslam");
+  b.Section("proposals", &e->proposals, BindProposalOptions, "options of every proposal");
 }
 
 void BindSeedsConfig(Binder& b, SeedsConfig* s) {
@@ -164,10 +191,33 @@ void BindOutputConfig(Binder& b, OutputConfig* o) {
 
 void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
   b.Section("dataset", &c->dataset, BindDatasetConfig);
+  b.Section("frontend", &c->frontend, BindFrontendOptions, "images to measurements");
   b.Section("estimator", &c->estimator, BindEstimatorConfig);
   b.Section("seeds", &c->seeds, BindSeedsConfig, "separate, logged seeds");
   b.Section("evaluation", &c->evaluation, BindEvaluationConfig);
   b.Section("output", &c->output, BindOutputConfig, "what to write besides the fixed outputs");
+  // Combinations no single section can check.
+  b.Check([c](std::string* error) {
+    const SensorKind sensor = c->dataset.reader.sensor;
+    if (c->estimator.kind == EstimatorKind::kFastSlam && sensor == SensorKind::kMono &&
+        ProposalNeeds3d(c->estimator.proposal)) {
+      std::string mono;
+      for (const ProposalType p : AllProposalTypes())
+        if (!ProposalNeeds3d(p)) mono += (mono.empty() ? "" : ", ") + std::string(ToString(p));
+      *error = std::string("estimator.proposal: ") + ToString(c->estimator.proposal) +
+               " needs 3D points (dataset.sensor stereo or rgbd), but dataset.sensor is mono; "
+               "monocular proposals: " + mono;
+      return false;
+    }
+    FrontendOptions frontend = c->frontend;
+    frontend.sensor = sensor;
+    std::string why;
+    if (!frontend.IsValid(&why)) {
+      *error = "frontend: " + why;
+      return false;
+    }
+    return true;
+  });
 }
 
 ExperimentConfig LoadExperimentConfig(const std::string& path) {

@@ -137,9 +137,12 @@ UmeyamaResult UmeyamaAlignment(const std::vector<Eigen::Vector3d>& from,
   cov /= n;
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d d = svd.singularValues();
-  // Rank below 2: points coincide or are collinear, the rotation is free.
+  // Rank 0: the points coincide and nothing is determined. Rank 1
+  // (collinear, e.g. a straight drive): the rotation about the line is free,
+  // but every rotation mapping the line onto the line gives the same
+  // residuals, so the ATE is still defined; eq. 40 picks one of them.
   const int rank = (d.array() > std::numeric_limits<double>::epsilon()).count();
-  if (rank < 2) return result;
+  if (rank < 1) return result;
   const Eigen::Matrix3d& U = svd.matrixU();
   const Eigen::Matrix3d& V = svd.matrixV();
   Eigen::Vector3d s(1, 1, 1);  // eq. 43: a proper rotation, not a reflection
@@ -227,7 +230,7 @@ RpeResult ComputeRpe(const std::vector<SE3>& reference, const std::vector<SE3>& 
   RpeResult result;
   const AlignedEstimate aligned = AlignEstimate(reference, estimate, options.alignment);
   if (!aligned.success) {
-    result.message = "degenerate alignment (fewer than 3 distinct, non-collinear positions)";
+    result.message = "degenerate alignment (fewer than 3 poses, or all at one position)";
     return result;
   }
   const std::vector<SE3>& P = aligned.poses;

@@ -197,6 +197,12 @@ CsvRow& CsvRow::Add(const std::string& column, const std::string& value) {
   return *this;
 }
 
+CsvRow& CsvRow::Append(const CsvRow& other) {
+  columns_.insert(columns_.end(), other.columns_.begin(), other.columns_.end());
+  cells_.insert(cells_.end(), other.cells_.begin(), other.cells_.end());
+  return *this;
+}
+
 // --- RunOutputs --------------------------------------------------------------
 
 RunOutputs::RunOutputs(std::string dir, RunOutputsOptions options)
@@ -207,9 +213,8 @@ RunOutputs::RunOutputs(std::string dir, RunOutputsOptions options)
     throw std::runtime_error("cannot create the output folder " + dir_ + ": " + ec.message());
   WriteFileAtomically(Path("config.yaml"), options_.config_yaml);
   // steps.csv of an earlier attempt would mix two runs: start it afresh.
-  const std::string steps = Path("steps.csv");
-  steps_fd_ = ::open(steps.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
-  if (steps_fd_ < 0) FailIo("cannot create", steps);
+  steps_.Open(Path("steps.csv"));
+  ::unlink(Path("timings.csv").c_str());
   ::unlink(Path("metrics.json").c_str());  // belongs to the earlier attempt
   WriteManifest();
   if (options_.handle_signals) signals_.emplace();
@@ -223,7 +228,6 @@ RunOutputs::~RunOutputs() {
       // A destructor must not throw; the manifest stays "running".
     }
   }
-  if (steps_fd_ >= 0) ::close(steps_fd_);
 }
 
 InterruptHandlerScope::InterruptHandlerScope() { InstallSignalHandlers(); }
@@ -233,25 +237,54 @@ std::string RunOutputs::Path(const std::string& name) const {
   return (fs::path(dir_) / name).string();
 }
 
-void RunOutputs::AppendStep(const CsvRow& row) {
+CsvFile::~CsvFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void CsvFile::Open(const std::string& path) {
+  Close();
+  path_ = path;
+  rows_ = 0;
+  columns_.clear();
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+  if (fd_ < 0) FailIo("cannot create", path);
+}
+
+void CsvFile::Append(const CsvRow& row) {
+  if (fd_ < 0) throw std::logic_error("CsvFile::Append: " + path_ + " is not open");
   std::string text;
-  if (steps_columns_.empty()) {
-    if (row.columns().empty()) throw std::logic_error("steps.csv: a row without columns");
-    steps_columns_ = row.columns();
-    for (size_t i = 0; i < steps_columns_.size(); ++i)
-      text += (i ? "," : "") + CsvEscape(steps_columns_[i]);
+  if (columns_.empty()) {
+    if (row.columns().empty()) throw std::logic_error(path_ + ": a row without columns");
+    columns_ = row.columns();
+    for (size_t i = 0; i < columns_.size(); ++i) text += (i ? "," : "") + CsvEscape(columns_[i]);
     text += '\n';
-  } else if (row.columns() != steps_columns_) {
+  } else if (row.columns() != columns_) {
     std::string got;
     for (const auto& c : row.columns()) got += (got.empty() ? "" : ",") + c;
-    throw std::logic_error("steps.csv: row " + std::to_string(frames_done_ + 1) +
-                           " has columns " + got + ", not those of the header");
+    throw std::logic_error(path_ + ": row " + std::to_string(rows_ + 1) + " has columns " + got +
+                           ", not those of the header");
   }
   for (size_t i = 0; i < row.cells().size(); ++i) text += (i ? "," : "") + row.cells()[i];
   text += '\n';
   // One write a row: a killed process leaves whole rows (the kernel holds
   // them once write returns; no user-space buffer to lose).
-  WriteAll(steps_fd_, text, Path("steps.csv"));
+  WriteAll(fd_, text, path_);
+  ++rows_;
+}
+
+void CsvFile::Close() {
+  if (fd_ < 0) return;
+  ::fsync(fd_);
+  ::close(fd_);
+  fd_ = -1;
+}
+
+void RunOutputs::AppendStep(const CsvRow& row, const CsvRow& timings) {
+  steps_.Append(row);
+  if (!timings.columns().empty()) {
+    if (!timings_.is_open()) timings_.Open(Path("timings.csv"));
+    timings_.Append(timings);
+  }
   ++frames_done_;
   if (options_.manifest_interval_s > 0 &&
       clock_.Seconds() - last_manifest_s_ >= options_.manifest_interval_s)
@@ -323,11 +356,8 @@ void RunOutputs::Finish(RunStatus status, const std::string& message) {
   status_ = status;
   message_ = message;
   end_time_ = UtcTimestamp();
-  if (steps_fd_ >= 0) {
-    ::fsync(steps_fd_);
-    ::close(steps_fd_);
-    steps_fd_ = -1;
-  }
+  steps_.Close();
+  timings_.Close();
   WriteManifest();
 }
 

@@ -4,7 +4,10 @@
 //
 //   dataset:    {kind: kitti, path: ../shared/data/kitti_odometry, sequence: "06",
 //                sensor: stereo, max_frames: 0, camera: ~, ...}
-//   estimator:  {kind: fastslam}
+//               {kind: sim, path: experiments/worlds/street_erratic.yaml,
+//                sim: {render: true, features: {...}}}
+//   frontend:   {features: {...}, tracker: {...}, gate: {...}, ...}  (config_options.h)
+//   estimator:  {kind: fastslam, proposal: rs_stereo_3pt, fastslam: {...}, proposals: {...}}
 //   seeds:      {simulation: 0, noise: 0, filter: 0}
 //   evaluation: {rpe: {delta: 1, delta_unit: frames, ...}}
 //   output:     {trajectory_native: true, steps: true, map_ply: true, progress: true}
@@ -18,9 +21,13 @@
 #include <string>
 
 #include "rsslam/core/camera.h"
+#include "rsslam/core/fastslam.h"
 #include "rsslam/experiments/config_schema.h"
 #include "rsslam/experiments/metrics.h"
 #include "rsslam/frontends/dataset.h"
+#include "rsslam/frontends/frontend.h"
+#include "rsslam/frontends/sim/feature_simulator.h"
+#include "rsslam/proposals/proposal_factory.h"
 
 namespace rsslam {
 
@@ -30,12 +37,24 @@ const char* ToString(DatasetSource source);  // "kitti", "euroc", "tum_rgbd", "s
 // Throws std::invalid_argument listing the known names.
 DatasetSource DatasetSourceFromString(const std::string& name);
 
+// The simulator as a frame source (`kind: sim`, `path:` the world file).
+// The world file fixes the scene, the trajectory and the camera;
+// dataset.sensor picks what is rendered from it (a stereo world can run mono).
+struct SimDatasetConfig {
+  // true: render images and run them through the frontend (the whole
+  // pipeline); false: the feature-level simulator's measurements, with known
+  // associations, straight to the estimator (no frontend).
+  bool render = true;
+  FeatureSimOptions features;  // render: false only; sensor, camera, seed are set by the run
+};
+
 struct DatasetConfig {
   DatasetSource kind = DatasetSource::kKitti;
   // The reader's options; `reader.kind` is not bound (it follows `kind`,
-  // see ReaderOptions). Bound at this level: path, sequence, sensor,
-  // ground_truth_max_gap, euroc.*, tum.*.
+  // see ReaderOptions). Bound at this level: path (sim: the world file),
+  // sequence, sensor, ground_truth_max_gap, euroc.*, tum.*.
   DatasetOptions reader;
+  SimDatasetConfig sim;
   size_t max_frames = 0;  // frames to process from the start; 0 = all
   // Replaces the calibration the dataset gives (the images must already be
   // undistorted / rectified for it).
@@ -53,8 +72,11 @@ EstimatorKind EstimatorKindFromString(const std::string& name);
 
 struct EstimatorConfig {
   EstimatorKind kind = EstimatorKind::kFastSlam;
-  // Each estimator's Options struct becomes a sub-section here
-  // (`fastslam`, `ekf_1point`, `rgbd_graph`) when it exists.
+  // FastSLAM: its options (the seed comes from seeds.filter) and proposal.
+  FastSlamOptions fastslam;
+  ProposalType proposal = ProposalType::kRsStereo3pt;
+  ProposalOptions proposals;  // every proposal's options; `proposal` picks the one used
+  bool IsValid(std::string* error) const;
 };
 
 // Separate, logged seeds (OpenVINS' sim_seed_* in VioManagerOptions.h), so
@@ -76,13 +98,14 @@ struct EvaluationConfig {
 // manifest.json and metrics.json.
 struct OutputConfig {
   bool trajectory_native = true;  // also the dataset's own format (trajectory.kitti / .euroc)
-  bool steps = true;              // steps.csv, one row a frame
+  bool steps = true;              // steps.csv and timings.csv, one row a frame
   bool map_ply = true;            // map.ply of the best particle's landmarks
   bool progress = true;           // progress bar on stderr (frames, fps, ESS)
 };
 
 struct ExperimentConfig {
   DatasetConfig dataset;
+  FrontendOptions frontend;  // `sensor` follows dataset.sensor
   EstimatorConfig estimator;
   SeedsConfig seeds;
   EvaluationConfig evaluation;
@@ -94,6 +117,7 @@ void BindPinholeCamera(Binder& b, PinholeCamera* camera);
 void BindDistortion(Binder& b, Distortion* distortion);
 void BindEurocOptions(Binder& b, EurocOptions* options);
 void BindTumOptions(Binder& b, TumOptions* options);
+void BindSimDatasetConfig(Binder& b, SimDatasetConfig* sim);
 void BindDatasetConfig(Binder& b, DatasetConfig* dataset);
 void BindEstimatorConfig(Binder& b, EstimatorConfig* estimator);
 void BindSeedsConfig(Binder& b, SeedsConfig* seeds);

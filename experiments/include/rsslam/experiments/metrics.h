@@ -66,7 +66,7 @@ struct Sim3 {
 };
 
 struct UmeyamaResult {
-  bool success = false;  // false for fewer than 3 points or collinear points
+  bool success = false;  // false for fewer than 3 points or coincident points
   Sim3 T_to_from;        // maps `from` points onto `to` points
 };
 // Least-squares similarity (with_scale) or rigid transform mapping `from`

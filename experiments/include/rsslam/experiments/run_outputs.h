@@ -4,7 +4,9 @@
 //   manifest.json   build, host, times, command line, status, frames done;
 //                   rewritten atomically at the start, on progress and at the end
 //   steps.csv       one row a frame, appended and flushed row by row, so a
-//                   killed run leaves a readable prefix
+//                   killed run leaves a readable prefix; deterministic (same
+//                   config and seed, same bytes)
+//   timings.csv     the same frames' wall times (ms), which are not
 //   metrics.json    written atomically when the run computes it
 //   trajectory.*    through core/trajectory_io.h (atomic writers)
 //
@@ -95,6 +97,9 @@ class CsvRow {
     return Add(column, std::string(value));
   }
 
+  // Appends another row's columns after this one's.
+  CsvRow& Append(const CsvRow& other);
+
   const std::vector<std::string>& columns() const { return columns_; }
   const std::vector<std::string>& cells() const { return cells_; }
 
@@ -106,6 +111,31 @@ class CsvRow {
 
 // A CSV cell, quoted when needed (RFC 4180).
 std::string CsvEscape(const std::string& cell);
+
+// A CSV file appended row by row: created (truncated) by Open, one write(2)
+// a row, so a killed process leaves whole rows. The first row fixes the
+// header; a later row with other columns is a std::logic_error (a bug in the
+// caller).
+class CsvFile {
+ public:
+  CsvFile() = default;
+  ~CsvFile();
+  CsvFile(const CsvFile&) = delete;
+  CsvFile& operator=(const CsvFile&) = delete;
+  // Throws std::runtime_error naming the path when it cannot be created.
+  void Open(const std::string& path);
+  void Append(const CsvRow& row);
+  // fsync and close; a no-op when not open.
+  void Close();
+  bool is_open() const { return fd_ >= 0; }
+  size_t rows() const { return rows_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  size_t rows_ = 0;
+  std::vector<std::string> columns_;
+};
 
 struct RunOutputsOptions {
   // The effective config (ExperimentConfigToYaml), written to config.yaml.
@@ -133,10 +163,11 @@ class RunOutputs {
   const std::string& dir() const { return dir_; }
   std::string Path(const std::string& name) const;
 
-  // Appends a row to steps.csv and flushes it. The first row fixes the
-  // header; later rows must have the same columns (std::logic_error
-  // otherwise: a bug in the caller). Counts the frames done.
-  void AppendStep(const CsvRow& row);
+  // Appends a row to steps.csv (and, when `timings` has columns, one to
+  // timings.csv) and flushes it. The first row fixes the header; later rows
+  // must have the same columns (std::logic_error otherwise: a bug in the
+  // caller). Counts the frames done.
+  void AppendStep(const CsvRow& row, const CsvRow& timings = CsvRow());
   size_t frames_done() const { return frames_done_; }
   // Overrides the frame count the manifest reports (when not one row a frame).
   void SetFramesDone(size_t frames);
@@ -175,8 +206,8 @@ class RunOutputs {
   std::string end_time_;
   size_t frames_done_ = 0;
   bool finished_ = false;
-  int steps_fd_ = -1;
-  std::vector<std::string> steps_columns_;
+  CsvFile steps_;
+  CsvFile timings_;
   std::vector<std::pair<std::string, Json>> extra_;
   std::optional<InterruptHandlerScope> signals_;
 };

@@ -12,7 +12,9 @@
 namespace rsslam {
 
 struct OpticalFlowGateOptions {
-  bool enabled = true;
+  // Off by default: the gate is the RGB-D pipeline's (MunozRgbdOptions turns
+  // it on); FastSLAM wants every frame, and the gate's LK costs ~30 ms.
+  bool enabled = false;
   double min_median_motion_px = 1.0;  // skip when the median motion is below this
   int max_corners = 300;
   double corner_quality = 0.01;

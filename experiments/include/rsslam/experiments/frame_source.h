@@ -1,0 +1,66 @@
+// Where a run's measurements come from (the left half of DESIGN.md's data
+// flow): a dataset reader or the rendering simulator, through the frontend;
+// or the feature-level simulator, whose measurements go straight to the
+// estimator. Every estimator of `rsslam run` reads frames through this one
+// interface.
+//
+// Image sources load (or render) frame i + 1 on a second thread while frame
+// i goes through the frontend; loading is a pure function of i, so the
+// measurements do not depend on that overlap.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "rsslam/core/frame_measurements.h"
+#include "rsslam/core/measurement_models.h"
+#include "rsslam/core/se3.h"
+#include "rsslam/core/trajectory.h"
+#include "rsslam/core/trajectory_io.h"
+#include "rsslam/experiments/config.h"
+#include "rsslam/frontends/frontend.h"
+
+namespace rsslam {
+
+struct SourceInfo {
+  std::string name;        // "kitti_06", "sim_street_erratic", ...
+  size_t frames = 0;       // frames the run will process (max_frames applied)
+  SensorModel sensor;      // the measurement model the estimator uses
+  TrajectoryFormat native_format = TrajectoryFormat::kTum;  // the dataset's own format
+  bool has_imu = false;
+  SE3 T_b_c;               // camera in the IMU frame (identity without IMU)
+  Eigen::Vector3d gravity_w = Eigen::Vector3d(0, 0, -9.81);  // in the ground truth's world
+  bool has_ground_truth = false;
+};
+
+struct SourceFrame {
+  size_t index = 0;
+  double timestamp = 0;  // s
+  std::optional<SE3> T_w_c_true;  // ground truth of the (left) camera, when known
+  // measurements.skipped: the optical-flow gate found too little motion.
+  FrameMeasurements measurements;
+  double load_ms = 0;  // waiting for the frame's images (read or render)
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  const SourceInfo& info() const { return info_; }
+  // The next frame, 0, 1, ... up to info().frames - 1 (the frontend tracks
+  // from one call to the next). Throws InputError for a bad image.
+  virtual SourceFrame Next() = 0;
+  // The frontend, for its statistics; nullptr for feature-level sources.
+  virtual const Frontend* frontend() const { return nullptr; }
+
+ protected:
+  SourceInfo info_;
+};
+
+// Opens the dataset or builds the simulation the config names and checks
+// it (files, calibration, sensor). Throws InputError naming the config key
+// or the file for anything wrong, before any frame is processed.
+std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config);
+
+}  // namespace rsslam

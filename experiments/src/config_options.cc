@@ -1,0 +1,264 @@
+#include "rsslam/experiments/config_options.h"
+
+namespace rsslam {
+
+void BindResamplingOptions(Binder& b, ResamplingOptions* o) {
+  b.Enum("scheme", &o->scheme, ToString, ResamplingSchemeFromString,
+         {ResamplingScheme::kMultinomial, ResamplingScheme::kStratified,
+          ResamplingScheme::kSystematic, ResamplingScheme::kResidual});
+  b.Field("ess_threshold", &o->ess_threshold, "resample when ESS / N falls below this, (0, 1]");
+  b.CheckValid(o);
+}
+
+void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
+  b.Field("num_particles", &o->num_particles);
+  b.Field("num_threads", &o->num_threads, "particle updates in parallel; results do not change");
+  b.Enum("weighting", &o->weighting, ToString, WeightingFromString,
+         {Weighting::kLikelihood, Weighting::kImportance},
+         "likelihood: RS-SLAM's w *= p(z|x); importance: w *= p(z|x) p(x) / q(x)");
+  b.Section("resampling", &o->resampling, BindResamplingOptions);
+  b.Field("gate_chi2_2dof", &o->gate_chi2_2dof, "robust likelihood cap, mono");
+  b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "robust likelihood cap, stereo / RGB-D");
+  b.Field("deletion_min_predicted", &o->deletion_min_predicted);
+  b.Field("deletion_min_ratio", &o->deletion_min_ratio,
+          "delete a landmark observed in fewer of its predictions than this");
+  b.Field("active_window", &o->active_window, "frames a landmark counts as recently seen");
+  b.Field("inverse_depth_rho0", &o->inverse_depth_rho0, "1/m, mono initial inverse depth");
+  b.Field("inverse_depth_sigma", &o->inverse_depth_sigma, "1/m");
+  b.Field("linearity_threshold", &o->linearity_threshold,
+          "inverse depth to XYZ below this linearity index (Civera et al.)");
+  b.Field("motion_sigma_translation", &o->motion_sigma_translation, "m/s, importance prior");
+  b.Field("motion_sigma_rotation", &o->motion_sigma_rotation, "rad/s, importance prior");
+  b.CheckValid(o);
+}
+
+void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
+  b.Field("sigma_accel_linear", &o->sigma_accel_linear, "m/s^2");
+  b.Field("sigma_accel_angular", &o->sigma_accel_angular, "rad/s^2");
+  b.CheckValid(o);
+}
+
+void BindFastSlam2Options(Binder& b, FastSlam2Options* o) {
+  b.Section("prior", &o->prior, BindConstantVelocityOptions);
+  b.Field("iterations", &o->iterations, "Gauss-Newton iterations");
+  b.Field("gate_chi2_2dof", &o->gate_chi2_2dof);
+  b.Field("gate_chi2_3dof", &o->gate_chi2_3dof);
+  b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
+  b.CheckValid(o);
+}
+
+// The RANSAC loop's seed is not bound: the proposals draw it from the filter
+// seed and the step, so that runs are reproducible and frames independent.
+void BindRansacOptions(Binder& b, RansacOptions* o) {
+  b.Field("threshold_px", &o->threshold_px, "inlier threshold, px");
+  b.Field("confidence", &o->confidence, "p of the adaptive iteration count");
+  b.Field("min_iterations", &o->min_iterations);
+  b.Field("max_iterations", &o->max_iterations);
+  b.Field("local_optimization", &o->local_optimization, "LO-RANSAC refinement of each new best");
+  b.Field("min_num_data", &o->min_num_data);
+  b.Field("min_inlier_ratio", &o->min_inlier_ratio);
+  b.Field("max_hypotheses", &o->max_hypotheses, "distinct hypotheses kept for the proposal");
+  b.Field("min_rotation_diff_deg", &o->min_rotation_diff_deg);
+  b.Field("min_translation_diff", &o->min_translation_diff, "deg (relative pose) or m (6-dof)");
+  b.Field("min_relative_support", &o->min_relative_support);
+  b.Field("second_ransac", &o->second_ransac, "RS-SLAM's second RANSAC in the best consensus set");
+  b.Field("second_iterations", &o->second_iterations);
+  b.Field("refine_iterations", &o->refine_iterations, "Levenberg-Marquardt iterations");
+  b.Field("sigma_px", &o->sigma_px, "image noise for covariances and weights, px");
+  b.Enum("weighting", &o->weighting, ToString, MixtureWeightingFromString,
+         {MixtureWeighting::kInlierCount, MixtureWeighting::kScoreSoftmax});
+  b.Field("softmax_temperature", &o->softmax_temperature);
+  b.CheckValid(o);
+}
+
+void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o) {
+  b.Section("ransac", &o->ransac, BindRansacOptions);
+  b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
+         {FivePointSolver::kStewenius, FivePointSolver::kNister});
+  b.Field("check_cheirality", &o->check_cheirality);
+  b.Field("min_parallax_deg", &o->min_parallax_deg);
+  b.Field("rotation_support_ratio", &o->rotation_support_ratio);
+  b.CheckValid(o);
+}
+
+void BindMonocularScaleOptions(Binder& b, MonocularScaleOptions* o) {
+  b.Field("initial_baseline", &o->initial_baseline, "m, |t| between the first two frames");
+  b.Field("min_points", &o->min_points);
+  b.Field("max_relative_depth_sigma", &o->max_relative_depth_sigma);
+  b.Field("sigma_angle", &o->sigma_angle);
+  b.Field("min_relative_sigma", &o->min_relative_sigma);
+  b.Field("fallback_relative_sigma", &o->fallback_relative_sigma);
+  b.CheckValid(o);
+}
+
+void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
+  b.Section("mono", &o->mono, BindRelativePoseEngineOptions, "5-point engine (rs_mono_5pt*)");
+  b.Section("stereo", &o->stereo, BindRansacOptions, "3-point engine (rs_stereo_3pt*)");
+  b.Section("p3p", &o->p3p, BindRansacOptions, "per-particle P3P against its map (p3p_map)");
+  b.Section("scale", &o->scale, BindMonocularScaleOptions, "monocular scale");
+  b.Field("covariance_scale", &o->covariance_scale);
+  b.Field("min_sigma_translation", &o->min_sigma_translation, "m");
+  b.Field("min_sigma_rotation", &o->min_sigma_rotation, "rad");
+  b.Field("min_correspondences", &o->min_correspondences);
+  b.Section("fallback", &o->fallback, BindConstantVelocityOptions,
+            "motion model when RANSAC has no model");
+  b.Field("degenerate_inflation", &o->degenerate_inflation);
+  b.Field("min_parallax_sigmas", &o->min_parallax_sigmas);
+  b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
+  b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
+  b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);
+  b.CheckValid(o);
+}
+
+void BindImuProposalOptions(Binder& b, ImuProposalOptions* o) {
+  b.Field("sigma_accel", &o->sigma_accel, "m/s^2, n_a");
+  b.Field("sigma_gyro", &o->sigma_gyro, "rad/s, n_w");
+  b.Field("sigma_velocity", &o->sigma_velocity, "m/s");
+  b.Section("fallback", &o->fallback, BindConstantVelocityOptions, "frames without IMU samples");
+  b.CheckValid(o);
+}
+
+void BindProposalOptions(Binder& b, ProposalOptions* o) {
+  b.Section("constant_velocity", &o->constant_velocity, BindConstantVelocityOptions);
+  b.Section("fastslam2", &o->fastslam2, BindFastSlam2Options);
+  b.Section("ransac", &o->ransac, BindRansacProposalOptions,
+            "rs_* and p3p_map; _single sets multi_hypothesis: false");
+  b.Section("imu", &o->imu, BindImuProposalOptions);
+  b.CheckValid(o);
+}
+
+void BindFeatureOptions(Binder& b, FeatureOptions* o) {
+  b.Enum("type", &o->type, ToString, FeatureTypeFromString,
+         {FeatureType::kOrb, FeatureType::kSift, FeatureType::kShiTomasi});
+  b.Field("num_features", &o->num_features, "kept after bucketing, at most");
+  b.Field("grid_cols", &o->grid_cols);
+  b.Field("grid_rows", &o->grid_rows);
+  b.Field("oversample", &o->oversample);
+  b.Field("orb_levels", &o->orb_levels);
+  b.Field("orb_scale_factor", &o->orb_scale_factor);
+  b.Field("orb_fast_threshold", &o->orb_fast_threshold);
+  b.Field("shi_tomasi_quality", &o->shi_tomasi_quality);
+  b.Field("shi_tomasi_min_distance", &o->shi_tomasi_min_distance, "px");
+  b.Field("shi_tomasi_block_size", &o->shi_tomasi_block_size, "px");
+  b.Field("sift_contrast_threshold", &o->sift_contrast_threshold);
+  b.CheckValid(o);
+}
+
+void BindIndexOptions(Binder& b, IndexOptions* o) {
+  b.Enum("type", &o->type, ToString, IndexTypeFromString,
+         {IndexType::kAuto, IndexType::kLsh, IndexType::kKdTree, IndexType::kLinear},
+         "FLANN index; auto: LSH for binary, KD-tree for float descriptors");
+  b.Field("lsh_tables", &o->lsh_tables);
+  b.Field("lsh_key_size", &o->lsh_key_size);
+  b.Field("lsh_multi_probe", &o->lsh_multi_probe);
+  b.Field("kdtree_trees", &o->kdtree_trees);
+  b.Field("checks", &o->checks, "leaves visited per query (KD-tree)");
+  b.CheckValid(o);
+}
+
+void BindMatcherOptions(Binder& b, MatcherOptions* o) {
+  b.Section("index", &o->index, BindIndexOptions);
+  b.Field("ratio", &o->ratio, "Lowe's ratio test");
+  b.Field("max_binary_distance", &o->max_binary_distance, "Hamming bits");
+  b.Field("max_float_distance", &o->max_float_distance, "L2; 0 = no limit");
+  b.CheckValid(o);
+}
+
+void BindMatchFilterOptions(Binder& b, MatchFilterOptions* o) {
+  b.Field("intersection", &o->intersection);
+  b.Field("intersection_margin_px", &o->intersection_margin_px);
+  b.Field("unicity", &o->unicity);
+  b.Field("bijective", &o->bijective);
+  b.Field("directionality", &o->directionality);
+  b.Field("directionality_k_sigma", &o->directionality_k_sigma);
+  b.Field("directionality_max_iterations", &o->directionality_max_iterations);
+  b.Field("directionality_min_flow_px", &o->directionality_min_flow_px);
+  b.Field("directionality_min_matches", &o->directionality_min_matches);
+  b.Field("directionality_min_sigma_deg", &o->directionality_min_sigma_deg);
+  b.Field("dispersion", &o->dispersion);
+  b.Field("dispersion_min_px", &o->dispersion_min_px);
+  b.CheckValid(o);
+}
+
+void BindReassociationOptions(Binder& b, ReassociationOptions* o) {
+  b.Field("search_radius_px", &o->search_radius_px);
+  b.Field("max_binary_distance", &o->max_binary_distance);
+  b.Field("max_float_distance", &o->max_float_distance);
+  b.Field("ratio", &o->ratio);
+  b.CheckValid(o);
+}
+
+void BindTrackerOptions(Binder& b, TrackerOptions* o) {
+  b.Section("matcher", &o->matcher, BindMatcherOptions);
+  b.Section("filters", &o->filters, BindMatchFilterOptions, "Munoz et al.'s match filters");
+  b.Field("max_flow_px", &o->max_flow_px, "largest image motion of a match; 0 = no limit");
+  b.Field("max_missed_frames", &o->max_missed_frames);
+  b.Field("lost_memory_frames", &o->lost_memory_frames);
+  b.Section("reassociation", &o->reassociation, BindReassociationOptions);
+  b.CheckValid(o);
+}
+
+void BindOpticalFlowGateOptions(Binder& b, OpticalFlowGateOptions* o) {
+  b.Field("enabled", &o->enabled, "skip frames with little image motion (Munoz et al.)");
+  b.Field("min_median_motion_px", &o->min_median_motion_px);
+  b.Field("max_corners", &o->max_corners);
+  b.Field("corner_quality", &o->corner_quality);
+  b.Field("corner_min_distance_px", &o->corner_min_distance_px);
+  b.Field("window_px", &o->window_px, "LK window side");
+  b.Field("pyramid_levels", &o->pyramid_levels);
+  b.Field("min_tracked", &o->min_tracked);
+  b.Field("max_forward_backward_px", &o->max_forward_backward_px);
+  b.CheckValid(o);
+}
+
+void BindStereoMatcherOptions(Binder& b, StereoMatcherOptions* o) {
+  b.Field("max_row_offset_px", &o->max_row_offset_px);
+  b.Field("min_disparity_px", &o->min_disparity_px);
+  b.Field("max_disparity_px", &o->max_disparity_px);
+  b.Field("max_binary_distance", &o->max_binary_distance);
+  b.Field("max_float_distance", &o->max_float_distance);
+  b.Field("ratio", &o->ratio);
+  b.Field("subpixel", &o->subpixel);
+  b.Field("patch_radius_px", &o->patch_radius_px);
+  b.Field("search_radius_px", &o->search_radius_px);
+  b.Field("pixel_sigma_px", &o->pixel_sigma_px);
+  b.Field("octave_scale_factor", &o->octave_scale_factor);
+  b.CheckValid(o);
+}
+
+void BindDepthLookupOptions(Binder& b, DepthLookupOptions* o) {
+  b.Field("neighbourhood_radius_px", &o->neighbourhood_radius_px);
+  b.Field("max_relative_spread", &o->max_relative_spread);
+  b.Field("spread_sigmas", &o->spread_sigmas);
+  b.Field("min_valid_fraction", &o->min_valid_fraction);
+  b.CheckValid(o);
+}
+
+void BindFrontendOptions(Binder& b, FrontendOptions* o) {
+  b.Section("features", &o->features, BindFeatureOptions);
+  b.Section("tracker", &o->tracker, BindTrackerOptions);
+  b.Section("gate", &o->gate, BindOpticalFlowGateOptions, "optical-flow frame gating");
+  b.Section("stereo", &o->stereo, BindStereoMatcherOptions);
+  b.Section("depth", &o->depth, BindDepthLookupOptions, "RGB-D depth lookup");
+  b.Field("pixel_sigma", &o->pixel_sigma, "px, keypoint noise at octave 0");
+}
+
+void BindFeatureSimOptions(Binder& b, FeatureSimOptions* o) {
+  b.Field("num_points", &o->num_points);
+  b.Enum("layout", &o->layout, ToString, PointLayoutFromString,
+         {PointLayout::kFrustum, PointLayout::kBox, PointLayout::kRoomWalls,
+          PointLayout::kCorridor});
+  b.Field("box_margin", &o->box_margin, "m, box / room_walls");
+  b.Field("corridor_half_width", &o->corridor_half_width, "m");
+  b.Field("corridor_half_height", &o->corridor_half_height, "m");
+  b.Field("min_depth", &o->min_depth, "m");
+  b.Field("max_depth", &o->max_depth, "m");
+  b.Field("min_disparity_px", &o->min_disparity_px);
+  b.Field("pixel_sigma", &o->pixel_sigma, "px");
+  b.Field("outlier_ratio", &o->outlier_ratio);
+  b.Enum("outlier_kind", &o->outlier_kind, ToString, OutlierKindFromString,
+         {OutlierKind::kMismatch, OutlierKind::kFreshTrack});
+  b.Field("max_features_per_frame", &o->max_features_per_frame, "0 = no limit");
+}
+
+}  // namespace rsslam

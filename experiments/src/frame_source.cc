@@ -1,0 +1,286 @@
+#include "rsslam/experiments/frame_source.h"
+
+#include <filesystem>
+#include <future>
+#include <stdexcept>
+#include <utility>
+
+#include "rsslam/core/errors.h"
+#include "rsslam/experiments/run_outputs.h"
+#include "rsslam/frontends/dataset.h"
+#include "rsslam/frontends/sim/feature_simulator.h"
+#include "rsslam/frontends/sim/imu_simulator.h"
+#include "rsslam/frontends/sim/sim_random.h"
+#include "rsslam/frontends/sim/simulation.h"
+#include "rsslam/frontends/sim/trajectory_profiles.h"
+
+namespace rsslam {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// The estimator's measurement model for a calibration. The depth range of
+// stereo follows from the disparities the stereo matcher accepts.
+SensorModel SensorFor(SensorKind kind, const DatasetCalibration& calibration,
+                      const FrontendOptions& frontend) {
+  SensorModel model;
+  model.kind = kind;
+  model.camera = calibration.camera;
+  if (kind == SensorKind::kStereo) {
+    model.baseline = calibration.stereo->baseline;
+    const double fb = calibration.camera.fx * model.baseline;
+    model.min_depth = fb / frontend.stereo.max_disparity_px;
+    model.max_depth = fb / frontend.stereo.min_disparity_px;
+  } else if (kind == SensorKind::kRgbd) {
+    model.depth_noise = calibration.rgbd->depth_noise;
+    model.min_depth = calibration.rgbd->min_depth;
+    model.max_depth = calibration.rgbd->max_depth;
+  }
+  return model;
+}
+
+// dataset.camera replaces the calibration's (left / colour) camera.
+void OverrideCamera(const DatasetConfig& dataset, DatasetCalibration* calibration) {
+  if (!dataset.camera) return;
+  calibration->camera = *dataset.camera;
+  if (calibration->stereo) calibration->stereo->left = *dataset.camera;
+  if (calibration->rgbd) calibration->rgbd->intrinsics = *dataset.camera;
+}
+
+size_t FramesToRun(size_t available, size_t max_frames) {
+  return max_frames > 0 && max_frames < available ? max_frames : available;
+}
+
+// Images through the frontend, loading frame i + 1 while frame i is processed.
+class ImageSource : public FrameSource {
+ public:
+  using Loader = std::function<Frame(size_t)>;
+
+  ImageSource(SourceInfo info, std::unique_ptr<Frontend> frontend, Loader load)
+      : frontend_(std::move(frontend)), load_(std::move(load)) {
+    info_ = std::move(info);
+  }
+  ~ImageSource() override {
+    if (pending_.valid()) pending_.wait();
+  }
+
+  SourceFrame Next() override {
+    if (next_ >= info_.frames) throw std::out_of_range("FrameSource::Next: past the last frame");
+    const Stopwatch wait;
+    Frame frame = pending_.valid() ? pending_.get() : load_(next_);
+    SourceFrame out;
+    out.load_ms = wait.Milliseconds();
+    ++next_;
+    if (next_ < info_.frames) pending_ = std::async(std::launch::async, load_, next_);
+    out.index = frame.index;
+    out.timestamp = frame.timestamp;
+    out.T_w_c_true = frame.T_w_c;
+    out.measurements = frontend_->Process(frame);
+    return out;
+  }
+  const Frontend* frontend() const override { return frontend_.get(); }
+
+ private:
+  std::unique_ptr<Frontend> frontend_;
+  Loader load_;
+  size_t next_ = 0;
+  std::future<Frame> pending_;
+};
+
+class FeatureSimSource : public FrameSource {
+ public:
+  FeatureSimSource(SourceInfo info, std::unique_ptr<FeatureSimulator> sim,
+                   std::unique_ptr<ContinuousTrajectory> curve, std::unique_ptr<ImuSimulator> imu)
+      : sim_(std::move(sim)), curve_(std::move(curve)), imu_(std::move(imu)) {
+    info_ = std::move(info);
+  }
+  SourceFrame Next() override {
+    if (next_ >= info_.frames) throw std::out_of_range("FrameSource::Next: past the last frame");
+    const size_t i = next_++;
+    const StampedPose& truth = sim_->truth()[i];
+    SourceFrame out;
+    out.index = i;
+    out.timestamp = truth.timestamp;
+    out.T_w_c_true = truth.T_w_c;
+    out.measurements = sim_->Frame(i);
+    if (imu_ && i > 0)
+      out.measurements.imu = imu_->Between(sim_->truth()[i - 1].timestamp, truth.timestamp);
+    return out;
+  }
+
+ private:
+  std::unique_ptr<FeatureSimulator> sim_;
+  std::unique_ptr<ContinuousTrajectory> curve_;  // the IMU simulator refers to it
+  std::unique_ptr<ImuSimulator> imu_;
+  size_t next_ = 0;
+};
+
+FrontendOptions FrontendFor(const ExperimentConfig& config) {
+  FrontendOptions o = config.frontend;
+  o.sensor = config.dataset.reader.sensor;
+  return o;
+}
+
+std::unique_ptr<Frontend> CreateFrontend(const ExperimentConfig& config,
+                                         const DatasetCalibration& calibration) {
+  try {
+    return Frontend::Create(FrontendFor(config), calibration);
+  } catch (const std::invalid_argument& e) {
+    throw InputError("frontend", 0, e.what());
+  }
+}
+
+std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config) {
+  std::unique_ptr<Dataset> opened;
+  try {
+    opened = OpenDataset(config.dataset.ReaderOptions());
+  } catch (const std::invalid_argument& e) {
+    throw InputError("dataset", 0, e.what());
+  }
+  std::shared_ptr<const Dataset> dataset(std::move(opened));
+  DatasetCalibration calibration = dataset->calibration();
+  OverrideCamera(config.dataset, &calibration);
+  const SensorKind sensor = config.dataset.reader.sensor;
+  SourceInfo info;
+  info.name = dataset->name();
+  info.frames = FramesToRun(dataset->size(), config.dataset.max_frames);
+  if (info.frames == 0) throw InputError(config.dataset.reader.path, 0, "the dataset has no frames");
+  info.sensor = SensorFor(sensor, calibration, FrontendFor(config));
+  switch (config.dataset.kind) {
+    case DatasetSource::kKitti: info.native_format = TrajectoryFormat::kKitti; break;
+    case DatasetSource::kEuroc: info.native_format = TrajectoryFormat::kEuroc; break;
+    default: info.native_format = TrajectoryFormat::kTum; break;
+  }
+  info.has_imu = calibration.imu_rate_hz > 0 && calibration.T_b_c.has_value();
+  if (calibration.T_b_c) info.T_b_c = *calibration.T_b_c;
+  info.has_ground_truth = dataset->ground_truth() != nullptr;
+  auto frontend = CreateFrontend(config, calibration);
+  auto load = [dataset](size_t i) { return dataset->Load(i); };
+  return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
+}
+
+// The world file with the run's sensor and seeds applied: seeds.simulation
+// moves the trajectory (and the textures), seeds.noise every noise draw, so
+// a seed sweep varies them independently of the world file. 0 keeps the
+// world file's seeds.
+SimulationOptions SimulationFor(const ExperimentConfig& config) {
+  const std::string& path = config.dataset.reader.path;
+  if (path.empty())
+    throw InputError("dataset.path", 0, "kind: sim needs the world file (experiments/worlds/*.yaml)");
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw InputError(path, 0, "dataset.path: the world file does not exist (kind: sim)");
+  SimulationOptions o = LoadSimulationOptions(path);
+  o.sensor = config.dataset.reader.sensor;
+  if (config.dataset.max_frames > 0) o.frames = static_cast<int>(config.dataset.max_frames);
+  if (config.dataset.camera) o.camera = *config.dataset.camera;
+  if (const uint64_t s = config.seeds.simulation; s != 0) {
+    o.trajectory.seed = MixSeed(o.trajectory.seed, s);
+    o.world.seed = MixSeed(o.world.seed, s);
+  }
+  if (const uint64_t s = config.seeds.noise; s != 0) {
+    o.noise_seed = MixSeed(o.noise_seed, s);
+    if (o.imu) o.imu->seed = MixSeed(o.imu->seed, s);
+  }
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError(path, 0, error);
+  return o;
+}
+
+DatasetCalibration SimCalibration(const SimulationOptions& o) {
+  DatasetCalibration c;
+  c.camera = o.camera;
+  c.original_camera = o.camera;
+  if (o.sensor == SensorKind::kStereo) c.stereo = o.Rig();
+  if (o.sensor == SensorKind::kRgbd) c.rgbd = o.Rgbd();
+  if (o.imu) {
+    c.T_b_c = o.imu->T_b_c;
+    c.imu_rate_hz = o.imu->rate_hz;
+  }
+  return c;
+}
+
+std::string SimName(const std::string& world_path) {
+  return "sim_" + fs::path(world_path).stem().string();
+}
+
+std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& config) {
+  auto sim = std::make_shared<const Simulation>(SimulationFor(config));
+  const SimulationOptions& o = sim->options();
+  const DatasetCalibration calibration = SimCalibration(o);
+  SourceInfo info;
+  info.name = SimName(config.dataset.reader.path);
+  info.frames = sim->size();
+  info.sensor = SensorFor(o.sensor, calibration, FrontendFor(config));
+  info.has_imu = sim->imu() != nullptr;
+  if (info.has_imu) {
+    info.T_b_c = o.imu->T_b_c;
+    info.gravity_w = sim->imu()->gravity_w();
+  }
+  info.has_ground_truth = true;
+  auto frontend = CreateFrontend(config, calibration);
+  auto load = [sim](size_t i) {
+    const SimFrame s = sim->Render(i);
+    Frame f;
+    f.index = s.index;
+    f.timestamp = s.timestamp;
+    f.left = s.left;
+    f.right = s.right;
+    f.color = s.color;
+    f.depth = s.depth;
+    f.imu = s.imu;
+    f.T_w_c = s.T_w_c;
+    return f;
+  };
+  return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
+}
+
+std::unique_ptr<FrameSource> OpenFeatureSimSource(const ExperimentConfig& config) {
+  SimulationOptions o = SimulationFor(config);
+  o.trajectory.rate_hz = o.rate_hz;  // as Simulation does
+  auto curve = std::make_unique<ContinuousTrajectory>(o.trajectory);
+  Trajectory truth = curve->Sample();
+  if (o.frames > 0 && static_cast<size_t>(o.frames) < truth.size()) truth.resize(o.frames);
+  FeatureSimOptions f = config.dataset.sim.features;
+  f.sensor = o.sensor;
+  f.camera = o.camera;
+  f.baseline = o.baseline;
+  if (o.sensor == SensorKind::kRgbd) {
+    f.depth_noise = o.depth_noise;
+    f.min_depth = std::max(f.min_depth, o.min_depth);
+    f.max_depth = std::min(f.max_depth, o.max_depth);
+  }
+  f.seed = MixSeed(o.noise_seed, 7);
+  std::string error;
+  if (!f.IsValid(&error)) throw InputError("dataset.sim.features", 0, error);
+  std::unique_ptr<ImuSimulator> imu;
+  SourceInfo info;
+  if (o.imu) {
+    imu = std::make_unique<ImuSimulator>(*o.imu, *curve);
+    info.has_imu = true;
+    info.T_b_c = o.imu->T_b_c;
+    info.gravity_w = imu->gravity_w();
+  }
+  auto sim = std::make_unique<FeatureSimulator>(f, truth);
+  info.name = SimName(config.dataset.reader.path);
+  info.frames = truth.size();
+  info.sensor.kind = f.sensor;
+  info.sensor.camera = f.camera;
+  info.sensor.baseline = f.baseline;
+  info.sensor.depth_noise = f.depth_noise;
+  info.sensor.min_depth = f.min_depth;
+  info.sensor.max_depth = f.max_depth;
+  info.has_ground_truth = true;
+  return std::make_unique<FeatureSimSource>(std::move(info), std::move(sim), std::move(curve),
+                                            std::move(imu));
+}
+
+}  // namespace
+
+std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config) {
+  if (config.dataset.kind != DatasetSource::kSim) return OpenDatasetSource(config);
+  return config.dataset.sim.render ? OpenRenderedSimSource(config) : OpenFeatureSimSource(config);
+}
+
+}  // namespace rsslam
