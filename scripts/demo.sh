@@ -4,7 +4,7 @@
 #
 # RS-SLAM on the rendered street canyon (experiments/worlds/street_erratic.yaml,
 # erratic driving, 151 frames at 640x480): stereo with the 3-point RANSAC
-# proposal and monocular with the 5-point one, 100 particles each, through the
+# proposal and monocular with the 5-point one, 50 particles each, through the
 # whole pipeline (render -> ORB frontend -> FastSLAM). Then the metrics and the
 # figures (trajectory against ground truth, error and ESS over time, time per
 # stage).

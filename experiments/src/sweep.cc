@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -148,6 +149,12 @@ std::string ReadFile(const std::string& path) {
   return text.str();
 }
 
+std::string ThisHost() {
+  char name[256] = {0};
+  if (::gethostname(name, sizeof(name) - 1) != 0) return "";
+  return name;
+}
+
 std::string SelfExecutable() {
   char buffer[4096];
   const ssize_t n = ::readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
@@ -267,6 +274,7 @@ Sweep LoadSweep(const std::string& path) {
     }
     try {
       BuildRunConfig(file, sweep.axes, index, &run.config_yaml);
+      run.config_hash = ConfigHash(run.config_yaml);
     } catch (const InputError& e) {
       throw InputError(e.file(), e.line(), "run " + run.name + ": " + e.detail());
     }
@@ -296,17 +304,21 @@ bool SweepOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir) {
+namespace {
+
+std::string SummaryCsvWith(const Sweep& sweep, const std::string& out_dir,
+                           const std::function<std::string(size_t, const std::string&)>& status) {
   std::string csv = "run";
   for (const SweepAxis& axis : sweep.axes) csv += "," + CsvEscape(axis.path);
   csv += ",status";
   for (const std::string& metric : SummaryMetricPaths()) csv += "," + metric;
   csv += '\n';
-  for (const SweepRun& run : sweep.runs) {
+  for (size_t i = 0; i < sweep.runs.size(); ++i) {
+    const SweepRun& run = sweep.runs[i];
     const std::string dir = (fs::path(out_dir) / run.name).string();
     csv += CsvEscape(run.name);
     for (const auto& parameter : run.parameters) csv += "," + CsvEscape(parameter.second);
-    csv += "," + RunStatusText(dir);
+    csv += "," + status(i, dir);
     Json metrics;
     try {
       const std::string metrics_path = (fs::path(dir) / "metrics.json").string();
@@ -323,6 +335,13 @@ std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir) {
     csv += '\n';
   }
   return csv;
+}
+
+}  // namespace
+
+std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir) {
+  return SummaryCsvWith(sweep, out_dir,
+                        [](size_t, const std::string& dir) { return RunStatusText(dir); });
 }
 
 std::string DescribeRuns(const Sweep& sweep) {
@@ -377,6 +396,9 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
   fs::create_directories(options.out_dir, ec);
   if (ec) throw std::runtime_error("cannot create " + options.out_dir + ": " + ec.message());
 
+  // `--status` and `--collect` read the run list from here.
+  WriteSweepIndex(sweep, options.out_dir);
+
   std::vector<std::string> command = options.command;
   if (command.empty()) command = {SelfExecutable(), "run", "{config}", "--out", "{out}"};
 
@@ -429,6 +451,7 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
       // Outputs of an earlier attempt must not be taken for this one's.
       fs::remove(dir / "manifest.json", ec);
       fs::remove(dir / "metrics.json", ec);
+      fs::remove(dir / "local_task.txt", ec);
       const std::string config_path = (dir / "config.yaml").string();
       WriteFileAtomically(config_path, run.config_yaml);
       std::vector<std::string> argv;
@@ -438,6 +461,10 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
                                   "{name}", run.name));
       }
       active.push_back(ActiveRun{i, Launch(argv, (dir / "run.log").string()), Stopwatch()});
+      // Who runs it, for --status until the run's own manifest says so.
+      WriteFileAtomically((dir / "local_task.txt").string(),
+                          "pid=" + std::to_string(active.back().pid) + "\nhost=" + ThisHost() +
+                              "\n");
       result.runs[i].launched = true;
       ++result.launched;
       if (options.log) *options.log << "start " << run.name << '\n' << std::flush;
@@ -454,6 +481,7 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
       SweepRunResult& r = result.runs[i];
       r.exit_status = pid < 0 ? -1 : ExitStatus(wait_status);
       const std::string dir = (fs::path(options.out_dir) / sweep.runs[i].name).string();
+      fs::remove(fs::path(dir) / "local_task.txt", ec);  // its pid may be reused from now on
       r.status = RunStatusText(dir);
       // A child that exits with an error is failed whatever its manifest says.
       if (r.exit_status != 0 && r.status == "finished") r.status = "failed";
@@ -476,6 +504,264 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
   }
   write_summary();
   return result;
+}
+
+// --- The sweep folder ---------------------------------------------------------
+
+std::string ConfigHash(const std::string& config_yaml) { return Hex64(Fnv1a(config_yaml)); }
+
+void WriteSweepIndex(const Sweep& sweep, const std::string& out_dir) {
+  Json index = Json::Object();
+  index.Set("format", "rsslam sweep index 1");
+  std::error_code ec;
+  const fs::path file = fs::absolute(sweep.file, ec);
+  index.Set("sweep_file", ec ? sweep.file : file.lexically_normal().string());
+  Json axes = Json::Array();
+  for (const SweepAxis& axis : sweep.axes) {
+    Json a = Json::Object();
+    a.Set("path", axis.path);
+    a.Set("name", axis.name);
+    axes.Append(std::move(a));
+  }
+  index.Set("axes", std::move(axes));
+  Json runs = Json::Array();
+  for (const SweepRun& run : sweep.runs) {
+    Json r = Json::Object();
+    r.Set("name", run.name);
+    Json values = Json::Array();
+    for (const auto& parameter : run.parameters) values.Append(parameter.second);
+    r.Set("parameters", std::move(values));
+    r.Set("config_hash", run.config_hash.empty() ? ConfigHash(run.config_yaml) : run.config_hash);
+    runs.Append(std::move(r));
+  }
+  index.Set("runs", std::move(runs));
+  fs::create_directories(out_dir, ec);
+  WriteFileAtomically((fs::path(out_dir) / "sweep.json").string(), index.Dump(2) + "\n");
+}
+
+Sweep ReadSweepIndex(const std::string& out_dir) {
+  const std::string path = (fs::path(out_dir) / "sweep.json").string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    throw InputError(path, 0,
+                     "no sweep index: " + out_dir +
+                         " is not the output folder of `rsslam sweep` (or predates sweep.json)");
+  }
+  const Json index = ReadJsonFile(path);
+  const auto text = [&](const Json* node, const std::string& what) -> const std::string& {
+    if (node == nullptr || !node->is_string()) throw InputError(path, 0, "expected " + what);
+    return node->AsString();
+  };
+  const auto list = [&](const Json* node, const std::string& what) -> const std::vector<Json>& {
+    if (node == nullptr || !node->is_array()) throw InputError(path, 0, "expected " + what);
+    return node->items();
+  };
+  if (!index.is_object() || text(index.Find("format"), "'format'") != "rsslam sweep index 1")
+    throw InputError(path, 0, "expected an object with format \"rsslam sweep index 1\"");
+  Sweep sweep;
+  sweep.file = text(index.Find("sweep_file"), "'sweep_file', a string");
+  for (const Json& a : list(index.Find("axes"), "'axes', a list")) {
+    SweepAxis axis;
+    axis.path = text(a.Find("path"), "a path string in each of 'axes'");
+    axis.name = text(a.Find("name"), "a name string in each of 'axes'");
+    sweep.axes.push_back(std::move(axis));
+  }
+  for (const Json& r : list(index.Find("runs"), "'runs', a list")) {
+    SweepRun run;
+    run.name = text(r.Find("name"), "a name string in each of 'runs'");
+    const std::vector<Json>& values = list(r.Find("parameters"), "'parameters' of run " + run.name);
+    if (values.size() != sweep.axes.size()) {
+      throw InputError(path, 0,
+                       "run " + run.name + ": " + std::to_string(values.size()) +
+                           " parameters for " + std::to_string(sweep.axes.size()) + " axes");
+    }
+    for (size_t a = 0; a < values.size(); ++a)
+      run.parameters.emplace_back(sweep.axes[a].path, text(&values[a], "parameter strings"));
+    run.config_hash = text(r.Find("config_hash"), "'config_hash' of run " + run.name);
+    sweep.runs.push_back(std::move(run));
+  }
+  return sweep;
+}
+
+const char* ToString(SweepRunState state) {
+  switch (state) {
+    case SweepRunState::kDone: return "done";
+    case SweepRunState::kRunning: return "running";
+    case SweepRunState::kFailed: return "failed";
+    case SweepRunState::kPending: return "pending";
+  }
+  return "?";
+}
+
+void SweepStatus::Count() {
+  done = running = failed = pending = 0;
+  for (const SweepRunStatus& run : runs) {
+    switch (run.state) {
+      case SweepRunState::kDone: ++done; break;
+      case SweepRunState::kRunning: ++running; break;
+      case SweepRunState::kFailed: ++failed; break;
+      case SweepRunState::kPending: ++pending; break;
+    }
+  }
+}
+
+namespace {
+
+// Whether `pid` on this host is still the process that wrote the manifest:
+// alive, and (where /proc tells) running the same program, so a reused pid
+// is not taken for the run.
+bool SameProcessAlive(long pid, const std::string& program) {
+  if (pid <= 0) return false;
+  if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno != EPERM) return false;
+  const std::string cmdline = ReadFile("/proc/" + std::to_string(pid) + "/cmdline");
+  if (cmdline.empty() || program.empty()) return true;
+  const std::string argv0 = cmdline.substr(0, cmdline.find('\0'));
+  return fs::path(argv0).filename() == fs::path(program).filename();
+}
+
+SweepRunStatus StatusFromFolder(const SweepRun& run, const std::string& dir) {
+  SweepRunStatus s;
+  s.name = run.name;
+  std::error_code ec;
+  const fs::path log = fs::path(dir) / "run.log";
+  if (fs::exists(log, ec)) s.log = log.string();
+  Json manifest;
+  bool readable = false;
+  const fs::path manifest_path = fs::path(dir) / "manifest.json";
+  if (fs::exists(manifest_path, ec)) {
+    try {
+      manifest = ReadJsonFile(manifest_path.string());
+      readable = manifest.is_object();
+    } catch (const InputError&) {
+      readable = false;
+    }
+    if (!readable) {
+      s.state = SweepRunState::kFailed;
+      s.detail = "manifest.json is unreadable";
+      return s;
+    }
+  }
+  const Json* status = readable ? manifest.Find("status") : nullptr;
+  s.manifest = status != nullptr && status->is_string() ? status->AsString() : "";
+  const std::string expected =
+      run.config_hash.empty() ? ConfigHash(run.config_yaml) : run.config_hash;
+  if (s.manifest == "finished") {
+    if (ConfigHash(ReadFile((fs::path(dir) / "config.yaml").string())) == expected) {
+      s.state = SweepRunState::kDone;
+    } else {
+      s.state = SweepRunState::kPending;
+      s.detail = "finished with another config; runs again when resubmitted";
+    }
+  } else if (s.manifest == "interrupted") {
+    s.state = SweepRunState::kFailed;
+    s.detail = "interrupted (SIGINT / SIGTERM)";
+  } else if (s.manifest == "failed") {
+    s.state = SweepRunState::kFailed;
+    const Json* message = manifest.Find("message");
+    s.detail = message != nullptr && message->is_string() ? message->AsString() : "failed";
+  } else if (s.manifest == "running") {
+    const Json* host = manifest.Find("host");
+    const Json* pid = manifest.Find("pid");
+    const Json* frames = manifest.Find("frames_done");
+    const Json* command = manifest.Find("command_line");
+    const std::string where = host != nullptr && host->is_string() ? host->AsString() : "";
+    const long process =
+        pid != nullptr && pid->is_number() ? static_cast<long>(pid->AsNumber()) : 0;
+    std::string program;
+    if (command != nullptr && command->is_array() && !command->items().empty() &&
+        command->items()[0].is_string())
+      program = command->items()[0].AsString();
+    // The manifest's frame count is as of its last rewrite (every few s).
+    const std::string progress =
+        frames != nullptr && frames->is_number() && frames->AsNumber() > 0
+            ? FormatDouble(frames->AsNumber()) + " frames done"
+            : "";
+    if (where.empty() || where != ThisHost()) {
+      s.state = SweepRunState::kRunning;
+      s.detail = (progress.empty() ? "" : progress + ", ") + "on " +
+                 (where.empty() ? "an unknown host" : where) + " (not checked from here)";
+    } else if (SameProcessAlive(process, program)) {
+      s.state = SweepRunState::kRunning;
+      s.detail = (progress.empty() ? "" : progress + ", ") + "pid " + std::to_string(process);
+    } else {
+      s.state = SweepRunState::kFailed;
+      s.detail = "killed: the manifest says running but its process (pid " +
+                 std::to_string(process) + ") is gone" +
+                 (progress.empty() ? "" : " after " + progress);
+    }
+  } else if (readable) {
+    s.state = SweepRunState::kFailed;
+    s.detail = "manifest status '" + s.manifest + "'";
+  } else if (!s.log.empty()) {
+    // The local backend's record of the child covers the time before the
+    // run writes its manifest.
+    long child = 0;
+    std::string host;
+    std::istringstream record(ReadFile((fs::path(dir) / "local_task.txt").string()));
+    for (std::string line; std::getline(record, line);) {
+      if (line.rfind("pid=", 0) == 0) child = std::atol(line.c_str() + 4);
+      if (line.rfind("host=", 0) == 0) host = line.substr(5);
+    }
+    if (child > 0 && host == ThisHost() && SameProcessAlive(child, "")) {
+      s.state = SweepRunState::kRunning;
+      s.detail = "starting, pid " + std::to_string(child);
+    } else {
+      s.state = SweepRunState::kFailed;
+      s.detail = "started but wrote no manifest";
+    }
+  } else {
+    s.state = SweepRunState::kPending;
+  }
+  return s;
+}
+
+std::string SummaryStatusText(const SweepRunStatus& run) {
+  switch (run.state) {
+    case SweepRunState::kDone: return "finished";
+    case SweepRunState::kRunning: return "running";
+    case SweepRunState::kPending: return "pending";
+    case SweepRunState::kFailed: return run.manifest == "interrupted" ? "interrupted" : "failed";
+  }
+  return "failed";
+}
+
+}  // namespace
+
+SweepStatus SweepStatusFromOutputs(const Sweep& sweep, const std::string& out_dir) {
+  SweepStatus status;
+  for (const SweepRun& run : sweep.runs)
+    status.runs.push_back(StatusFromFolder(run, (fs::path(out_dir) / run.name).string()));
+  status.Count();
+  return status;
+}
+
+std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir, const SweepStatus& status) {
+  if (status.runs.size() != sweep.runs.size())
+    throw std::invalid_argument("SummaryCsv: the status is not of this sweep's runs");
+  return SummaryCsvWith(sweep, out_dir, [&](size_t i, const std::string&) {
+    return SummaryStatusText(status.runs[i]);
+  });
+}
+
+std::string DescribeStatus(const SweepStatus& status) {
+  size_t width = 0;
+  for (const SweepRunStatus& run : status.runs) width = std::max(width, run.name.size());
+  std::ostringstream out;
+  for (const SweepRunStatus& run : status.runs) {
+    std::string state = ToString(run.state);
+    state.resize(8, ' ');
+    std::string line = state + run.name;
+    std::string extra = run.detail;
+    if (!run.log.empty() && run.state != SweepRunState::kDone)
+      extra += (extra.empty() ? "" : "; ") + std::string("log ") + run.log;
+    if (!extra.empty()) line += std::string(width - run.name.size() + 2, ' ') + extra;
+    out << line << '\n';
+  }
+  out << status.runs.size() << " run" << (status.runs.size() == 1 ? "" : "s") << ": "
+      << status.done << " done, " << status.running << " running, " << status.failed
+      << " failed, " << status.pending << " pending\n";
+  for (const std::string& warning : status.warnings) out << "warning: " << warning << '\n';
+  return out.str();
 }
 
 }  // namespace rsslam

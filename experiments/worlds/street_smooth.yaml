@@ -12,6 +12,7 @@ trajectory:
   profile: smooth
   duration: 15
   speed: 4.0
+  max_turn_rate: 0.05
   start: [-90, 0, 1.6]
   start_yaw_deg: 0
   seed: 2

@@ -54,6 +54,7 @@ void SE3GaussianMixture::Add(const SE3& T_mean, const Matrix6d& S, double weight
 }
 
 SE3 SE3GaussianMixture::Sample(CounterRng& rng, size_t* component) const {
+  if (components_.empty()) throw std::logic_error("SE3GaussianMixture::Sample: no components");
   // The component by inverse CDF of the weights; one uniform draw always, so
   // the normal draws that follow do not depend on the number of components.
   const double u = rng.Uniform() * total_weight_;

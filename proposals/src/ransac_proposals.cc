@@ -96,6 +96,15 @@ size_t NumUsed(const RansacResult<Model>& r, bool multi) {
   return multi ? r.hypotheses.size() : std::min<size_t>(1, r.hypotheses.size());
 }
 
+// RANSAC may "succeed" with hypotheses that carry no weight (no support, as
+// when every match is an outlier): that is no model either.
+template <class Model>
+bool AnySupported(const RansacResult<Model>& r) {
+  for (const auto& h : r.hypotheses)
+    if (h.weight > 0) return true;
+  return false;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------
@@ -147,8 +156,9 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   scale_options_.sigma_angle = engine.ransac.sigma_px / focal;
   result_ = EstimateRelativePose(f1, f2, focal, engine);
   report_.ransac = result_.report;
-  if (!result_.report.success || result_.hypotheses.empty()) {
-    report_.degeneracy = FromRansac(result_.report);
+  if (!result_.report.success || result_.hypotheses.empty() || !AnySupported(result_)) {
+    report_.degeneracy = result_.report.success ? ProposalDegeneracy::kLowInlierRatio
+                                                : FromRansac(result_.report);
     result_.hypotheses.clear();
     return;
   }
@@ -221,7 +231,7 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
             RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
     }
     if (scale_out) *scale_out = ScaleEstimate();
-    return q;
+    return q.empty() ? Fallback(particle, options_, dt) : q;
   }
   const ScaleEstimate scale = EstimateParticleScale(particle, scale_rays_, dt, scale_options_);
   if (scale_out) *scale_out = scale;
@@ -246,7 +256,8 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
           RegularizeCovariance(S, FloorStd(options_, scale.scale)),
           options_.multi_hypothesis ? h.weight : 1.0);
   }
-  return q;
+  // Every hypothesis weightless (no support): nothing to sample from.
+  return q.empty() ? Fallback(particle, options_, dt) : q;
 }
 
 PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
@@ -298,8 +309,9 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
   if (context.frame->pixel_sigma > 0) ransac.sigma_px = context.frame->pixel_sigma;
   result_ = RunRansac(estimator, ransac);
   report_.ransac = result_.report;
-  if (!result_.report.success || result_.hypotheses.empty()) {
-    report_.degeneracy = FromRansac(result_.report);
+  if (!result_.report.success || result_.hypotheses.empty() || !AnySupported(result_)) {
+    report_.degeneracy = result_.report.success ? ProposalDegeneracy::kLowInlierRatio
+                                                : FromRansac(result_.report);
     result_.hypotheses.clear();
     return;
   }
@@ -319,7 +331,7 @@ SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const 
     q.Add(particle.T_w_c * h.model, RegularizeCovariance(S, FloorStd(options_)),
           options_.multi_hypothesis ? h.weight : 1.0);
   }
-  return q;
+  return q.empty() ? Fallback(particle, options_, context_.dt) : q;
 }
 
 PoseSample RsStereo3ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
@@ -389,7 +401,7 @@ SE3GaussianMixture P3PMapProposal::Density(const Particle& particle, uint64_t se
     if (h.covariance.rows() == 6 && h.covariance.cols() == 6) S = options_.covariance_scale * h.covariance;
     q.Add(h.model, RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
   }
-  return q;
+  return q.empty() ? fallback(ProposalDegeneracy::kLowInlierRatio) : q;
 }
 
 PoseSample P3PMapProposal::Sample(const ParticleView& view, CounterRng& rng) const {

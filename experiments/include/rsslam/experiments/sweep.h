@@ -16,7 +16,10 @@
 // starts. DIR/summary.csv gets one row a run: its parameters, status, and
 // the headline metrics from its metrics.json (empty where absent).
 //
-// Larger sweeps belong on a cluster engine (Slurm job arrays), not here.
+// Larger sweeps belong on a cluster engine: sweep_slurm.h submits the same
+// runs as a Slurm job array. Both backends record the expanded sweep in
+// DIR/sweep.json, from which SweepStatusFromOutputs (`--status`) and
+// `--collect` work with the folder alone.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -43,6 +46,9 @@ struct SweepRun {
   // (path, value text) for each axis, in axis order.
   std::vector<std::pair<std::string, std::string>> parameters;
   std::string config_yaml;  // the effective config
+  // ConfigHash(config_yaml); the only trace of the config in a sweep read
+  // back from DIR/sweep.json (ReadSweepIndex), where config_yaml is empty.
+  std::string config_hash;
 };
 
 struct Sweep {
@@ -103,5 +109,55 @@ std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir);
 
 // `--dry-run`: one line a run, "NAME  path=value ...", and a count.
 std::string DescribeRuns(const Sweep& sweep);
+
+// --- The sweep folder: index, status, collect (both backends) ---------------
+
+// A short hash of a config's text (64-bit FNV-1a, hex): tells whether a run
+// folder's config.yaml is the one the sweep asks for now.
+std::string ConfigHash(const std::string& config_yaml);
+
+// DIR/sweep.json: the sweep file, the axes and, for each run in expansion
+// order, its name, parameter values and config hash. Written atomically.
+void WriteSweepIndex(const Sweep& sweep, const std::string& out_dir);
+// The sweep as DIR/sweep.json recorded it (config_yaml empty, config_hash
+// set). Throws InputError naming the file when it is missing or malformed.
+Sweep ReadSweepIndex(const std::string& out_dir);
+
+enum class SweepRunState { kDone, kRunning, kFailed, kPending };
+const char* ToString(SweepRunState state);  // "done", "running", "failed", "pending"
+
+struct SweepRunStatus {
+  std::string name;
+  SweepRunState state = SweepRunState::kPending;
+  std::string manifest;  // the manifest's status ("finished", "running", ...); "" without one
+  std::string detail;    // why, for a person ("interrupted", "queued as 12_3", ...)
+  std::string log;       // the newest log of the run; "" when there is none
+  std::string task;      // Slurm array task of its latest submission ("12_3"); "" for none
+  bool queued = false;   // waiting in a scheduler's queue: starts without a resubmission
+};
+
+struct SweepStatus {
+  std::vector<SweepRunStatus> runs;  // in expansion order
+  size_t done = 0, running = 0, failed = 0, pending = 0;
+  std::vector<std::string> warnings;  // what could not be checked
+  void Count();                       // recomputes the four counts from `runs`
+};
+
+// The state of each run from its folder alone:
+//   done     the manifest says finished and config.yaml is the sweep's config;
+//   running  the manifest says running and its process is alive (checked on
+//            the host that wrote it; taken on trust from another host);
+//   failed   started but did not finish: manifest failed or interrupted, a
+//            "running" manifest whose process is gone (killed), or a log
+//            without a manifest;
+//   pending  never started, or finished with a config the sweep has changed.
+SweepStatus SweepStatusFromOutputs(const Sweep& sweep, const std::string& out_dir);
+
+// The summary table with its status column taken from `status` (finished,
+// running, interrupted, failed, pending); otherwise as SummaryCsv above.
+std::string SummaryCsv(const Sweep& sweep, const std::string& out_dir, const SweepStatus& status);
+
+// `--status`: one aligned line a run (state, name, detail, log) and the counts.
+std::string DescribeStatus(const SweepStatus& status);
 
 }  // namespace rsslam

@@ -1,0 +1,206 @@
+// `rsslam run` on degenerate but valid input (issue 12, item 4): a static
+// camera, a pure rotation, frames where every feature is an outlier; and on
+// a run killed with SIGKILL (item 5): a readable prefix, a manifest that does
+// not say finished, and a sweep restart that completes it.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include "rsslam/core/trajectory_io.h"
+#include "rsslam/experiments/config.h"
+#include "rsslam/experiments/json.h"
+#include "rsslam/experiments/run_outputs.h"
+#include "rsslam/experiments/runner.h"
+#include "rsslam/experiments/sweep.h"
+#include "test_data.h"
+
+namespace rsslam {
+namespace {
+
+namespace fs = std::filesystem;
+using ::rsslam::testing::Lines;
+using ::rsslam::testing::ReadText;
+using ::rsslam::testing::TempDir;
+
+void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+std::string World(const std::string& trajectory) {
+  return "camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480, rate: 10}\n"
+         "stereo: {baseline: 0.3}\n"
+         "preset: {name: room, size: [12, 10, 4]}\n"
+         "trajectory: {" + trajectory + "}\n";
+}
+
+// The column `name` of steps.csv, one string a row.
+std::vector<std::string> Column(const fs::path& steps, const std::string& name) {
+  const auto lines = Lines(ReadText(steps));
+  std::vector<std::string> out;
+  if (lines.empty()) return out;
+  std::vector<std::string> header;
+  std::stringstream h(lines[0]);
+  for (std::string c; std::getline(h, c, ',');) header.push_back(c);
+  const size_t k = std::find(header.begin(), header.end(), name) - header.begin();
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::stringstream row(lines[i]);
+    std::string cell;
+    for (size_t j = 0; j <= k && std::getline(row, cell, ','); ++j) {
+    }
+    out.push_back(cell);
+  }
+  return out;
+}
+
+class DegenerateRun : public ::testing::Test {
+ protected:
+  RunResult Run(const std::string& trajectory, const std::string& sensor,
+                const std::string& proposal, double outliers = 0.0) {
+    WriteFile(tmp_.path() / "world.yaml", World(trajectory));
+    const std::string config =
+        "dataset: {kind: sim, path: " + (tmp_.path() / "world.yaml").string() + ", sensor: " +
+        sensor + ", sim: {render: false, features: {layout: room_walls, num_points: 3000, "
+        "outlier_ratio: " + std::to_string(outliers) + "}}}\n"
+        "estimator: {proposal: " + proposal + ", fastslam: {num_particles: 20}}\n"
+        "output: {progress: false}\n";
+    RunOptions options;
+    options.out_dir = (tmp_.path() / "out").string();
+    options.handle_signals = false;
+    return RunExperiment(ParseExperimentConfig(config, "run.yaml"), options);
+  }
+  fs::path Steps() const { return tmp_.path() / "out" / "steps.csv"; }
+  std::map<std::string, int> DegeneracyCounts() const {
+    std::map<std::string, int> counts;
+    for (const std::string& d : Column(Steps(), "degeneracy")) ++counts[d];
+    return counts;
+  }
+  Trajectory Estimate() const {
+    return ReadTumTrajectory((tmp_.path() / "out" / "trajectory.tum").string());
+  }
+  TempDir tmp_;
+};
+
+TEST_F(DegenerateRun, StaticCameraIsReportedAsStandstillAndStaysPut) {
+  for (const char* sensor_proposal : {"mono rs_mono_5pt", "stereo rs_stereo_3pt"}) {
+    std::string sensor(sensor_proposal), proposal;
+    proposal = sensor.substr(sensor.find(' ') + 1);
+    sensor = sensor.substr(0, sensor.find(' '));
+    const RunResult r = Run("profile: static, duration: 3, start: [0, 0, 1.5]", sensor, proposal);
+    ASSERT_EQ(r.status, RunStatus::kFinished) << sensor;
+    const auto counts = DegeneracyCounts();
+    if (sensor == "mono") {
+      // No parallax: the 5-point proposal must say so rather than invent motion.
+      EXPECT_GT(counts.count("standstill") ? counts.at("standstill") : 0, 20) << sensor;
+    }
+    const Trajectory est = Estimate();
+    double moved = 0;
+    for (const StampedPose& p : est)
+      moved = std::max(moved, (p.T_w_c.translation() - est[0].T_w_c.translation()).norm());
+    // Stereo has no standstill test: its 3-point hypotheses carry the
+    // covariance floor (2 mm a frame), so the estimate random-walks (4.4 cm
+    // over these 3 s, measured); bounded here, a weakness to fix.
+    EXPECT_LT(moved, sensor == "mono" ? 0.05 : 0.1) << sensor << ": a static camera drifted";
+  }
+}
+
+TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
+  const RunResult r =
+      Run("profile: pure_rotation, duration: 3, angular_rate: 0.3, start: [0, 0, 1.5]", "mono",
+          "rs_mono_5pt");
+  ASSERT_EQ(r.status, RunStatus::kFinished);
+  const auto counts = DegeneracyCounts();
+  EXPECT_GT(counts.count("pure_rotation") ? counts.at("pure_rotation") : 0, 10);
+  const Trajectory est = Estimate();
+  const Trajectory truth = ReadTumTrajectory((tmp_.path() / "out" / "ground_truth.tum").string());
+  ASSERT_EQ(est.size(), truth.size());
+  const double angle_true =
+      Eigen::AngleAxisd(truth.front().T_w_c.rotation().transpose() * truth.back().T_w_c.rotation())
+          .angle();
+  const double angle_est =
+      Eigen::AngleAxisd(est.front().T_w_c.rotation().transpose() * est.back().T_w_c.rotation())
+          .angle();
+  EXPECT_GT(angle_true, 0.5);
+  EXPECT_NEAR(angle_est, angle_true, 0.05) << "the rotation is observable without parallax";
+}
+
+TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {
+  const RunResult r = Run("profile: smooth, duration: 3, speed: 1.0, start: [0, 0, 1.5]", "stereo",
+                          "rs_stereo_3pt", 0.999);
+  ASSERT_EQ(r.status, RunStatus::kFinished);
+  // This used to crash: RANSAC "succeeded" with weightless hypotheses and
+  // the proposal sampled an empty mixture. Now such frames are reported as
+  // low_inlier_ratio and fall back to the motion model. Most other frames
+  // still get a model supported by little more than its own minimal sample
+  // (min_inlier_ratio defaults to 0): 5 of 31 frames fail, measured.
+  const Json& m = r.metrics;
+  EXPECT_GE(m.Find("frames_failed")->AsInteger(), 5) << "RANSAC must report no model";
+  const auto counts = DegeneracyCounts();
+  EXPECT_GE((counts.count("low_inlier_ratio") ? counts.at("low_inlier_ratio") : 0) +
+                (counts.count("too_few_matches") ? counts.at("too_few_matches") : 0),
+            5);
+  for (const StampedPose& p : Estimate()) ASSERT_TRUE(p.T_w_c.translation().allFinite());
+}
+
+// SIGKILL: no handler runs. What was appended must still be whole rows, the
+// manifest must not claim the run finished, and a sweep restart must run it
+// again to completion.
+TEST(KilledRun, LeavesAReadablePrefixAndASweepRestartCompletesIt) {
+  TempDir tmp;
+  WriteFile(tmp.path() / "world.yaml", World("profile: smooth, duration: 5, speed: 1.0, start: [0, 0, 1.5]"));
+  WriteFile(tmp.path() / "base.yaml",
+            "dataset: {kind: sim, path: " + (tmp.path() / "world.yaml").string() +
+                ", sim: {render: false, features: {layout: room_walls}}}\n"
+                "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 150}}\n"
+                "output: {progress: false}\n");
+  WriteFile(tmp.path() / "sweep.yaml", "base: base.yaml\ngrid:\n  seeds.filter: [1]\n");
+  const Sweep sweep = LoadSweep((tmp.path() / "sweep.yaml").string());
+  ASSERT_EQ(sweep.runs.size(), 1u);
+  const fs::path out = tmp.path() / "out";
+  const fs::path run_dir = out / sweep.runs[0].name;
+  fs::create_directories(run_dir);
+  WriteFile(run_dir / "config.yaml", sweep.runs[0].config_yaml);
+
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl(RSSLAM_CLI, RSSLAM_CLI, "run", (run_dir / "config.yaml").c_str(), "--out",
+          run_dir.c_str(), "--quiet", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (std::chrono::steady_clock::now() < deadline && Lines(ReadText(run_dir / "steps.csv")).size() < 5)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+
+  EXPECT_NE(ReadRunStatus(run_dir.string()), RunStatus::kFinished);
+  const std::string steps = ReadText(run_dir / "steps.csv");
+  ASSERT_FALSE(steps.empty());
+  EXPECT_EQ(steps.back(), '\n') << "a row cut in half";
+  const auto rows = Lines(steps);
+  const size_t columns = std::count(rows[0].begin(), rows[0].end(), ',');
+  for (size_t i = 1; i < rows.size(); ++i) {
+    EXPECT_EQ(static_cast<size_t>(std::count(rows[i].begin(), rows[i].end(), ',')), columns) << i;
+    EXPECT_EQ(rows[i].substr(0, rows[i].find(',')), std::to_string(i - 1));
+  }
+
+  SweepOptions options;
+  options.out_dir = out.string();
+  options.command = {RSSLAM_CLI, "run", "{config}", "--out", "{out}", "--quiet"};
+  const SweepResult result = RunSweep(sweep, options);
+  EXPECT_EQ(result.launched, 1u) << "the killed run is not complete";
+  EXPECT_EQ(result.finished, 1u);
+  EXPECT_TRUE(IsRunComplete(run_dir.string()));
+  EXPECT_EQ(Lines(ReadText(run_dir / "steps.csv")).size(), 52u);  // header + 51 frames
+}
+
+}  // namespace
+}  // namespace rsslam
