@@ -10,6 +10,15 @@ if(RSSLAM_SANITIZE)
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(rsslam_options INTERFACE -fsanitize=address,undefined)
 endif()
+if(RSSLAM_FUZZ)  # coverage for libFuzzer in every library; the targets add -fsanitize=fuzzer
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RSSLAM_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
+                        "${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  target_compile_options(rsslam_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(rsslam_options INTERFACE -fsanitize=address,undefined)
+endif()
 
 # rsslam_add_library(NAME folder ...): one library per top-level folder, sources
 # from its src/, public headers from its include/, alias rsslam::NAME.

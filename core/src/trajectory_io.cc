@@ -76,8 +76,13 @@ void WriteAtomically(const std::string& path, const std::string& text) {
   }
 }
 
+// EuRoC stamps are int64 nanoseconds; beyond this (year 2261) the search
+// below would overflow long long.
+constexpr double kMaxEurocNanoseconds = 9.2e18;
+
 // Integer nanoseconds whose EuRoC reading (ns / 1e9) gives back exactly t,
 // when one exists near t * 1e9 (doubles near 1e18 are 256 ns apart).
+// |t| * 1e9 < kMaxEurocNanoseconds.
 long long NanosecondsFor(double t) {
   const long long guess = std::llround(t * 1e9);
   if (static_cast<double>(guess) / 1e9 == t) return guess;
@@ -211,6 +216,11 @@ Trajectory ReadEurocTrajectory(const std::string& path, const TrajectoryReadOpti
       CheckIncreasing(path, rows[i].line, rows[i - 1].values[0], v[0],
                       read_options.allow_duplicate_timestamps);
     }
+    if (!(std::abs(v[0]) < kMaxEurocNanoseconds)) {
+      throw InputError(path, rows[i].line,
+                       "expected a timestamp in int64 nanoseconds (below 9.2e18), got " +
+                           Exact(v[0]));
+    }
     StampedPose pose;
     pose.timestamp = v[0] / 1e9;  // ns in the file
     pose.T_w_c = SE3(RotationFromQuaternion(path, rows[i].line, v[4], v[5], v[6], v[7]),
@@ -285,6 +295,11 @@ void WriteEurocTrajectory(const std::string& path, const Trajectory& trajectory)
   for (const StampedPose& pose : trajectory) {
     const Eigen::Vector3d& t = pose.T_w_c.translation();
     const Eigen::Quaterniond q = pose.T_w_c.quaternion();
+    if (!(std::abs(pose.timestamp) * 1e9 < kMaxEurocNanoseconds)) {
+      throw InputError(path, 0,
+                       "timestamp " + Exact(pose.timestamp) +
+                           " s does not fit EuRoC's int64 nanoseconds (below 9.2e18)");
+    }
     text += std::to_string(NanosecondsFor(pose.timestamp));
     for (double v : {t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z()}) text += "," + Exact(v);
     text += "\n";

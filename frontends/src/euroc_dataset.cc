@@ -134,6 +134,19 @@ EurocCamera ReadCameraYaml(const std::string& path) {
       ReadNumbers(root, "resolution", 2, path, "[width, height] in pixels");
   const std::vector<double> intrinsics =
       ReadNumbers(root, "intrinsics", 4, path, "[fu, fv, cu, cv] in pixels");
+  // Checked before the cast (a double outside int's range is undefined
+  // behaviour there) and bounded, since the undistortion maps cost 8 bytes a
+  // pixel: a side of 8192 px (8K) keeps them under 512 MB a camera.
+  constexpr double kMaxSide = 8192;
+  for (const double side : resolution) {
+    if (!(side >= 1 && side <= kMaxSide && side == std::floor(side))) {
+      std::ostringstream got;
+      got << resolution[0] << ", " << resolution[1];
+      throw InputError(path, LineOf(root["resolution"]),
+                       "resolution: expected [width, height] in whole pixels, each in [1, 8192], "
+                       "got [" + got.str() + "]");
+    }
+  }
   out.camera.width = static_cast<int>(resolution[0]);
   out.camera.height = static_cast<int>(resolution[1]);
   out.camera.fx = intrinsics[0];

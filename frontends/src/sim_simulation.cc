@@ -77,7 +77,14 @@ class Section {
     if (!node_.IsMap())
       throw InputError(file_, LineOf(node_), "'" + path_ + "' must be a mapping of keys");
     for (auto it = node_.begin(); it != node_.end(); ++it) {
-      const std::string key = it->first.as<std::string>();
+      // A list or mapping as a key ("[a, b]: 1") has no name to check.
+      if (!it->first.IsScalar()) {
+        throw InputError(file_, LineOf(it->first),
+                         (path_.empty() ? std::string("the top level") : "'" + path_ + "'") +
+                             ": expected key names, got a " +
+                             (it->first.IsSequence() ? "list" : "mapping") + " as a key");
+      }
+      const std::string key = it->first.Scalar();
       if (std::find(valid_.begin(), valid_.end(), key) == valid_.end()) {
         std::string list;
         for (const auto& v : valid_) list += (list.empty() ? "" : ", ") + v;

@@ -127,6 +127,8 @@ bool PresetOptions::IsValid(std::string* error) const {
   };
   if (!size.allFinite() || size.minCoeff() < 0)
     return fail("preset size must be non-negative (0 = default)");
+  // The street fills its length with 6-15 m buildings: bounded work and memory.
+  if (size.maxCoeff() > 1e4) return fail("preset size must be at most 10000 m a side");
   if (!center.allFinite()) return fail("preset center must be finite");
   if (objects < 0 || objects > 10000) return fail("preset objects must be in [0, 10000]");
   return texture.IsValid(error);
