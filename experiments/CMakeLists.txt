@@ -6,6 +6,12 @@ target_link_libraries(rsslam_experiments
 file(GLOB _app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cc)
 add_executable(rsslam ${_app_sources})
 target_link_libraries(rsslam PRIVATE rsslam::experiments CLI11::CLI11 rsslam_options)
+# `rsslam bench rgbd` compares with OpenCV contrib's RGB-D odometries
+# (libopencv-contrib-dev); OpenCV's package defines every installed module.
+if(TARGET opencv_rgbd)
+  target_link_libraries(rsslam PRIVATE opencv_rgbd)
+  target_compile_definitions(rsslam PRIVATE RSSLAM_HAVE_OPENCV_RGBD=1)
+endif()
 install(TARGETS rsslam RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 execute_process(COMMAND git rev-parse --short=12 HEAD

@@ -100,7 +100,7 @@ TEST(FivePointRejection, KeepsTheEpipolarInliersAndLeavesUnseenTracksToTheRescue
 TEST(EkfFivePoint, TracksTheUavFlightAndCostsMoreHypothesesThanOnePoint) {
   ekf_scenario::Options so = ekf_scenario::Uav(5, 10.1);
   so.frames = 200;
-  so.near_outlier_ratio = 0.1;
+  so.features.near_outlier_ratio = 0.1;
   const ekf_scenario::Scenario sc(so);
   double path = 0;
   for (size_t i = 1; i < sc.size(); ++i)

@@ -240,7 +240,7 @@ UavRun RunUav(uint64_t seed, int frames, std::shared_ptr<const EkfOutlierRejecti
   ekf_scenario::Options so = ekf_scenario::Uav(seed, frames / 20.0 + 0.1);
   so.trajectory.profile = profile;
   so.frames = frames;
-  so.near_outlier_ratio = near_outliers;
+  so.features.near_outlier_ratio = near_outliers;
   const ekf_scenario::Scenario sc(so);
   EkfSlam slam(ekf_scenario::FilterOptions(motion), sc.camera(), std::move(rejection));
   const TrajectoryState s0 = sc.State(0);

@@ -51,7 +51,9 @@ TEST(FuzzRegressions, EveryKeptInputIsAcceptedOrAnInputError) {
       SCOPED_TRACE(file.path().string());
       fuzz::Outcome outcome;
       EXPECT_NO_THROW(outcome = target->run(testing::ReadText(file.path())));
-      if (!outcome.accepted) EXPECT_FALSE(outcome.error.empty());
+      if (!outcome.accepted) {
+        EXPECT_FALSE(outcome.error.empty());
+      }
       ++inputs;
     }
   }

@@ -168,7 +168,9 @@ TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
     ASSERT_TRUE(s.T_w_c.rotation().allFinite() && s.T_w_c.translation().allFinite()) << j;
     ASSERT_TRUE(IsRotation(s.T_w_c.rotation(), 1e-6));
     ASSERT_TRUE(std::isfinite(s.log_q)) << j;
-    if (s.log_prior) ASSERT_TRUE(std::isfinite(*s.log_prior));
+    if (s.log_prior) {
+      ASSERT_TRUE(std::isfinite(*s.log_prior));
+    }
   }
   std::vector<SE3> poses;
   for (const auto& s : samples) poses.push_back(s.T_w_c);

@@ -159,6 +159,46 @@ TEST(FeatureSimulatorTest, OutlierFractionMatchesEpsilon) {
   }
 }
 
+
+// Near mismatches: the chosen fraction, moved 3-8 px off the true projection
+// with the track kept; stereo keeps its disparity; every other feature is
+// exactly what the simulator gives without them.
+TEST(FeatureSimulatorTest, NearMismatchesAreShiftedFewPixelsAndLeaveTheRestAlone) {
+  FeatureSimOptions o;
+  o.sensor = SensorKind::kStereo;
+  o.pixel_sigma = 0;
+  const Trajectory truth = SmoothTruth(10);
+  const FeatureSimulator clean(o, truth);
+  o.near_outlier_ratio = 0.2;
+  const FeatureSimulator near(o, truth);
+  size_t moved = 0, total = 0;
+  for (size_t i = 0; i < near.num_frames(); i += 5) {
+    const FrameMeasurements a = clean.Frame(i), b = near.Frame(i);
+    ASSERT_EQ(a.features.size(), b.features.size());
+    for (size_t k = 0; k < a.features.size(); ++k) {
+      const Feature &f = a.features[k], &g = b.features[k];
+      ++total;
+      EXPECT_EQ(f.track_id, g.track_id);
+      if (g.true_point_id >= 0) {
+        EXPECT_EQ(f.uv, g.uv);
+        continue;
+      }
+      ++moved;
+      const double shift = (g.uv - TrueUv(clean, i, g.track_id)).norm();
+      EXPECT_GE(shift, o.near_outlier_min_px - 1e-9);
+      EXPECT_LE(shift, o.near_outlier_max_px + 1e-9);
+      if (f.HasStereo()) {
+        EXPECT_NEAR(g.uv.x() - g.u_right, f.uv.x() - f.u_right, 1e-9);
+      }
+    }
+  }
+  ASSERT_GT(total, 2000u);
+  EXPECT_NEAR(static_cast<double>(moved) / total, o.near_outlier_ratio, 0.03);
+  o.near_outlier_max_px = 1.0;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("near_outlier"), std::string::npos);
+}
 // Stereo depth error grows as z^2 / (f b) (first order: dz = z^2 / (f b) dd);
 // the covariance from the triangulation Jacobian is consistent (NEES ~ 3).
 TEST(FeatureSimulatorTest, StereoPointErrorGrowsWithDepthSquared) {

@@ -88,8 +88,8 @@ TEST_F(SimRender, DepthIsTheAnalyticRayPlaneIntersection) {
     double max_rel = 0;
     for (int v = 0; v < kCamera.height; v += 3) {
       for (int u = 0; u < kCamera.width; u += 3) {
-        int face;
-        double edge;
+        int face = -1;
+        double edge = 0;
         const double z = CastRay(faces, T_w_c, Eigen::Vector2d(u, v), &face, &edge);
         ASSERT_GE(face, 0);  // inside a closed room every ray hits
         if (edge < 1e-3) continue;  // a pixel centre on an edge may go either way

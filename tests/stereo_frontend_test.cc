@@ -169,16 +169,6 @@ SimulationOptions StreetStereo(const std::string& profile, int frames) {
       "street_stereo.yaml");
 }
 
-Frame ToFrame(const SimFrame& s) {
-  Frame f;
-  f.index = s.index;
-  f.timestamp = s.timestamp;
-  f.left = s.left;
-  f.right = s.right;
-  f.T_w_c = s.T_w_c;
-  return f;
-}
-
 // True depth at uv when the 3x3 neighbourhood is smooth (not on a depth edge).
 std::optional<double> TrueDepth(const cv::Mat& true_depth, const Eigen::Vector2d& uv) {
   const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
@@ -209,7 +199,7 @@ TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
   int skipped = 0;
   for (size_t i = 0; i < sim.size(); ++i) {
     const SimFrame s = sim.Render(i);
-    const FrameMeasurements m = frontend->Process(ToFrame(s));
+    const FrameMeasurements m = frontend->Process(ToDatasetFrame(s));
     skipped += m.skipped ? 1 : 0;
     const PinholeCamera& cam = calib.camera;
     for (const auto& f : m.features) {
@@ -254,7 +244,7 @@ TEST(StereoFrontendSim, GateSkipsAStaticSegmentAndNoneOfAMovingOne) {
     FrontendOptions options;
     options.gate.enabled = true;
     auto frontend = Frontend::Create(options, calib);
-    for (size_t i = 0; i < sim.size(); ++i) frontend->Process(ToFrame(sim.Render(i)));
+    for (size_t i = 0; i < sim.size(); ++i) frontend->Process(ToDatasetFrame(sim.Render(i)));
     const FrontendStats stats = frontend->Stats();
     std::cout << "[frontend numbers] sim street " << profile << ": frames " << stats.frames
               << " skipped " << stats.skipped << "\n";

@@ -7,13 +7,13 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
-#include <fstream>
 #include <functional>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
 
 #include "rsslam/core/errors.h"
+#include "rsslam/core/ply_io.h"
 
 namespace rsslam {
 
@@ -530,15 +530,7 @@ void WriteLandmarksPly(const LandmarkMap& map, const std::string& path) {
     if (l.kind == LandmarkKind::kInverseDepth && !(l.x[2] > 0)) return;
     points.emplace_back(l.PointWorld(), l.num_observed);
   });
-  std::ofstream out(path);
-  if (!out) throw InputError(path, 0, "cannot open the PLY file for writing");
-  out << "ply\nformat ascii 1.0\nelement vertex " << points.size()
-      << "\nproperty float x\nproperty float y\nproperty float z\nproperty int num_observed\n"
-         "end_header\n";
-  out.precision(9);
-  for (const auto& [p, count] : points) out << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << count << '\n';
-  out.flush();
-  if (!out) throw InputError(path, 0, "failed while writing the PLY file");
+  WritePointsPly(points, "num_observed", path);
 }
 
 }  // namespace rsslam

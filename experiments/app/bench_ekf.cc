@@ -356,7 +356,7 @@ std::vector<std::string> Scaling(bool quick) {
     so.frames = warmup + timed;
     so.features.num_points = 30000 + 150 * n;
     so.features.max_features_per_frame = 2 * n + 100;
-    so.near_outlier_ratio = 0.1;
+    so.features.near_outlier_ratio = 0.1;
     const ekf_scenario::Scenario sc(so);
     std::vector<FrameMeasurements> frames(sc.size());
     for (size_t i = 0; i < sc.size(); ++i) frames[i] = sc.Frame(i);

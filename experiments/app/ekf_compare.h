@@ -43,7 +43,7 @@ struct Row {
 
 inline std::vector<Row> Run(const Options& options, uint64_t seed) {
   ekf_scenario::Options so = ekf_scenario::Uav(seed, options.duration_s);
-  so.near_outlier_ratio = options.near_outlier_ratio;
+  so.features.near_outlier_ratio = options.near_outlier_ratio;
   so.features.outlier_ratio = options.far_outlier_ratio;
   so.features.pixel_sigma = options.pixel_sigma;
   const ekf_scenario::Scenario sc(so);

@@ -27,9 +27,6 @@ struct Options {
   TrajectoryOptions trajectory;
   FeatureSimOptions features;
   ImuOptions imu;
-  double near_outlier_ratio = 0.0;  // of the features of a frame, independently
-  double near_outlier_min_px = 3.0;
-  double near_outlier_max_px = 8.0;
   int frames = 0;  // 0: the whole trajectory
 };
 
@@ -109,31 +106,15 @@ class Scenario {
   const ImuSimulator& imu() const { return *imu_; }
   const FeatureSimulator& features() const { return *features_; }
 
-  // Frame i with the IMU samples since frame i - 1 and the near mismatches
-  // (true_point_id = -1, like the simulator's own outliers).
+  // Frame i with the IMU samples since frame i - 1 (the near mismatches are
+  // the simulator's, features.near_outlier_ratio).
   FrameMeasurements Frame(size_t i) const {
     FrameMeasurements f = features_->Frame(i);
     if (i > 0) f.imu = imu_->Between(truth_[i - 1].timestamp, truth_[i].timestamp);
-    if (options_.near_outlier_ratio > 0) {
-      CounterRng rng(options_.features.seed, i, 0, kNearOutlierStream);
-      const PinholeCamera& cam = camera();
-      for (Feature& feat : f.features) {
-        if (!(rng.Uniform() < options_.near_outlier_ratio)) continue;
-        const double r = options_.near_outlier_min_px +
-                         (options_.near_outlier_max_px - options_.near_outlier_min_px) * rng.Uniform();
-        const double a = 2.0 * M_PI * rng.Uniform();
-        const Eigen::Vector2d uv = feat.uv + r * Eigen::Vector2d(std::cos(a), std::sin(a));
-        if (!cam.InImage(uv)) continue;
-        feat.uv = uv;
-        feat.bearing = cam.Bearing(uv);
-        feat.true_point_id = -1;
-      }
-    }
     return f;
   }
 
  private:
-  static constexpr uint32_t kNearOutlierStream = 31;
   Options options_;
   ContinuousTrajectory trajectory_;
   Trajectory truth_;

@@ -19,25 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-
-def read_tum(path):
-    rows = []
-    with open(path) as f:
-        for number, line in enumerate(f, 1):
-            line = line.strip()
-            if not line or line.startswith("#"):
-                continue
-            values = line.split()
-            if len(values) != 8:
-                sys.exit(f"{path}:{number}: expected 8 columns (TUM), found {len(values)}")
-            try:
-                rows.append([float(v) for v in values])
-            except ValueError:
-                sys.exit(f"{path}:{number}: expected numbers, got '{line[:60]}'")
-    if not rows:
-        sys.exit(f"{path}: no poses")
-    return np.array(rows)
+from plot_io import read_tum  # noqa: E402
 
 
 def read_csv(path):
@@ -105,9 +87,13 @@ def main():
             err.plot(t, np.linalg.norm(p - gt[:, 1:4], axis=1), label=label)
         top.plot(p[:, axis[0]], p[:, axis[1]], lw=1.2, label=label)
         steps = read_csv(os.path.join(run, "steps.csv"))
-        if steps and "ess_ratio" in steps[0]:
+        # FastSLAM's ESS / N; the EKF and the RGB-D graph have no particles,
+        # so their RANSAC inlier ratio takes the panel.
+        quantity = next((q for q in ("ess_ratio", "inlier_ratio") if steps and q in steps[0]), None)
+        if quantity:
             ts = column(steps, "timestamp")
-            ess.plot(ts - ts[0], column(steps, "ess_ratio"), lw=0.8, label=label)
+            suffix = "" if quantity == "ess_ratio" else " (inlier ratio)"
+            ess.plot(ts - ts[0], column(steps, quantity), lw=0.8, label=label + suffix)
         timings = read_csv(os.path.join(run, "timings.csv"))
         if timings:
             names = [k for k in timings[0] if k.endswith("_ms") and k not in ("frame_ms",
@@ -124,7 +110,7 @@ def main():
     err.set_xlabel("t [s]")
     err.set_ylabel("[m]")
     err.legend(fontsize=8)
-    ess.set_title("effective sample size / N (before resampling)")
+    ess.set_title("ESS / N before resampling (FastSLAM) or inlier ratio")
     ess.set_xlabel("t [s]")
     ess.set_ylim(0, 1.05)
     ess.legend(fontsize=8)

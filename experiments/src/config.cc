@@ -122,6 +122,14 @@ bool EstimatorConfig::IsValid(std::string* error) const {
     if (error) *error = "proposals: " + why;
     return false;
   }
+  if (!ekf.filter.IsValid(&why) || !ekf.rejection_options.IsValid(&why)) {
+    if (error) *error = "ekf: " + why;
+    return false;
+  }
+  if (!rgbd_graph.slam.IsValid(&why)) {
+    if (error) *error = "rgbd_graph: " + why;
+    return false;
+  }
   return true;
 }
 
@@ -158,6 +166,25 @@ void BindEstimatorConfig(Binder& b, EstimatorConfig* e) {
          "FastSLAM's proposal distribution");
   b.Section("fastslam", &e->fastslam, BindFastSlamOptions, "kind: fastslam");
   b.Section("proposals", &e->proposals, BindProposalOptions, "options of every proposal");
+  b.Section("ekf", &e->ekf, BindEkfEstimatorConfig, "kind: ekf_1point");
+  b.Section("rgbd_graph", &e->rgbd_graph, BindRgbdGraphEstimatorConfig, "kind: rgbd_graph");
+}
+
+// The filter's fields at the section's top level, beside the rejection.
+void BindEkfEstimatorConfig(Binder& b, EkfEstimatorConfig* e) {
+  BindEkfSlamOptions(b, &e->filter);
+  b.Enum("rejection", &e->rejection, ToString, EkfOutlierRejectionTypeFromString,
+         {EkfOutlierRejectionType::kOnePoint, EkfOutlierRejectionType::kFivePoint,
+          EkfOutlierRejectionType::kNone},
+         "outlier rejection: Civera's 1-point RANSAC, 5-point RANSAC, or none");
+  b.Section("one_point", &e->rejection_options.one_point, BindOnePointRansacOptions);
+  b.Section("five_point", &e->rejection_options.five_point, BindFivePointRejectionOptions);
+}
+
+void BindRgbdGraphEstimatorConfig(Binder& b, RgbdGraphEstimatorConfig* e) {
+  BindRgbdGraphSlamOptions(b, &e->slam);
+  b.Field("vocabulary", &e->vocabulary,
+          "vocabulary file for loop detection (rsslam vocab train); empty: none");
 }
 
 void BindSeedsConfig(Binder& b, SeedsConfig* s) {
@@ -208,6 +235,22 @@ void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
                " needs 3D points (dataset.sensor stereo or rgbd), but dataset.sensor is mono; "
                "monocular proposals: " + mono;
       return false;
+    }
+    if (c->estimator.kind == EstimatorKind::kRgbdGraph) {
+      if (sensor != SensorKind::kRgbd) {
+        *error = std::string("estimator.kind: rgbd_graph needs dataset.sensor: rgbd, not ") +
+                 ToString(sensor);
+        return false;
+      }
+      // It runs estimator.rgbd_graph.frontend; a top-level frontend section
+      // would be silently ignored.
+      ExperimentConfig with_default_frontend = *c;
+      with_default_frontend.frontend = FrontendOptions();
+      if (!SameConfig(*c, with_default_frontend)) {
+        *error = "frontend: rgbd_graph runs its own frontend; set estimator.rgbd_graph.frontend "
+                 "instead of the top-level frontend section";
+        return false;
+      }
     }
     FrontendOptions frontend = c->frontend;
     frontend.sensor = sensor;

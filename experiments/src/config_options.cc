@@ -32,6 +32,70 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
   b.CheckValid(o);
 }
 
+void BindEkfSlamOptions(Binder& b, EkfSlamOptions* o) {
+  b.Enum("motion_model", &o->motion_model, ToString, EkfMotionModelFromString,
+         {EkfMotionModel::kConstantVelocity, EkfMotionModel::kImu},
+         "prediction: constant velocity, or the IMU samples (UAV seed paper eq. 4)");
+  b.Field("sigma_linear_acceleration", &o->sigma_linear_acceleration, "m/s^2, constant velocity");
+  b.Field("sigma_angular_acceleration", &o->sigma_angular_acceleration,
+          "rad/s^2, constant velocity");
+  b.Field("accel_noise_density", &o->accel_noise_density, "m/s^2/sqrt(Hz), IMU");
+  b.Field("gyro_noise_density", &o->gyro_noise_density, "rad/s/sqrt(Hz), IMU");
+  b.Field("initial_sigma_position", &o->initial_sigma_position, "m; 0: the first camera is the world");
+  b.Field("initial_sigma_orientation", &o->initial_sigma_orientation, "rad");
+  b.Field("initial_sigma_velocity", &o->initial_sigma_velocity, "m/s");
+  b.Field("initial_sigma_angular_velocity", &o->initial_sigma_angular_velocity, "rad/s");
+  b.Field("pixel_sigma", &o->pixel_sigma, "px; 0: the frontend's");
+  b.Field("search_probability", &o->search_probability, "active search ellipse");
+  b.Field("rescue", &o->rescue, "rescue high-innovation inliers (Civera 2010 Algorithm 1)");
+  b.Field("rescue_probability", &o->rescue_probability);
+  b.Field("second_order_inverse_depth", &o->second_order_inverse_depth,
+          "add the inverse-depth features' second-order term to their noise");
+  b.Field("consider_immature_features", &o->consider_immature_features,
+          "consider (Schmidt) update for features of unknown depth");
+  b.Field("mature_sigma_rho_ratio", &o->mature_sigma_rho_ratio);
+  b.Field("target_visible_features", &o->target_visible_features);
+  b.Field("max_new_features_per_frame", &o->max_new_features_per_frame, "0: no limit");
+  b.Field("init_grid_cols", &o->init_grid_cols);
+  b.Field("init_grid_rows", &o->init_grid_rows);
+  b.Field("border_px", &o->border_px);
+  b.Field("inverse_depth_rho0", &o->inverse_depth_rho0, "1/m");
+  b.Field("inverse_depth_sigma", &o->inverse_depth_sigma, "1/m");
+  b.Field("linearity_threshold", &o->linearity_threshold, "inverse depth to XYZ below this");
+  b.Field("feature_depth_sigma_ratio", &o->feature_depth_sigma_ratio,
+          "> 0: features with a depth (RGB-D) start there with this relative std");
+  b.Field("deletion_min_predicted", &o->deletion_min_predicted);
+  b.Field("deletion_min_ratio", &o->deletion_min_ratio);
+  b.Field("delete_out_of_view", &o->delete_out_of_view,
+          "keep only the features in view (bounded cost; false: SLAM map)");
+  b.CheckValid(o);
+}
+
+void BindOnePointRansacOptions(Binder& b, OnePointRansacOptions* o) {
+  b.Field("threshold_px", &o->threshold_px, "support threshold, px");
+  b.Field("confidence", &o->confidence);
+  b.Field("max_hypotheses", &o->max_hypotheses);
+  b.Field("min_hypotheses", &o->min_hypotheses);
+  b.CheckValid(o);
+}
+
+void BindPoseGraphOptions(Binder& b, PoseGraphOptions* o) {
+  b.Field("max_iterations", &o->max_iterations, "Levenberg-Marquardt iterations a stage");
+  b.Field("loop_loss_scale", &o->loop_loss_scale, "Cauchy scale of loop edges, sigma; <= 0: L2");
+  b.Field("odometry_loss_scale", &o->odometry_loss_scale, "the same for odometry edges");
+  b.Field("graduated_stages", &o->graduated_stages, "graduated non-convexity stages");
+  b.Field("graduated_factor", &o->graduated_factor);
+  b.Field("function_tolerance", &o->function_tolerance);
+  b.Field("num_threads", &o->num_threads, "Ceres threads; 1 keeps results bit-identical");
+  b.CheckValid(o);
+}
+
+void BindVoxelMapOptions(Binder& b, VoxelMapOptions* o) {
+  b.Field("voxel_size", &o->voxel_size, "m");
+  b.Field("max_voxels", &o->max_voxels, "memory bound");
+  b.CheckValid(o);
+}
+
 void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
   b.Field("sigma_accel_linear", &o->sigma_accel_linear, "m/s^2");
   b.Field("sigma_accel_angular", &o->sigma_accel_angular, "rad/s^2");
@@ -124,6 +188,17 @@ void BindProposalOptions(Binder& b, ProposalOptions* o) {
   b.Section("ransac", &o->ransac, BindRansacProposalOptions,
             "rs_* and p3p_map; _single sets multi_hypothesis: false");
   b.Section("imu", &o->imu, BindImuProposalOptions);
+  b.CheckValid(o);
+}
+
+void BindFivePointRejectionOptions(Binder& b, FivePointRejectionOptions* o) {
+  b.Field("threshold_px", &o->threshold_px, "Sampson distance, px");
+  b.Field("confidence", &o->confidence);
+  b.Field("max_iterations", &o->max_iterations);
+  b.Field("local_optimization", &o->local_optimization);
+  b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
+         {FivePointSolver::kStewenius, FivePointSolver::kNister});
+  b.Field("min_parallax_deg", &o->min_parallax_deg, "below: rotation-only hypotheses");
   b.CheckValid(o);
 }
 
@@ -258,7 +333,99 @@ void BindFeatureSimOptions(Binder& b, FeatureSimOptions* o) {
   b.Field("outlier_ratio", &o->outlier_ratio);
   b.Enum("outlier_kind", &o->outlier_kind, ToString, OutlierKindFromString,
          {OutlierKind::kMismatch, OutlierKind::kFreshTrack});
+  b.Field("near_outlier_ratio", &o->near_outlier_ratio,
+          "features moved a few px, track kept: mismatches only RANSAC rejects");
+  b.Field("near_outlier_min_px", &o->near_outlier_min_px);
+  b.Field("near_outlier_max_px", &o->near_outlier_max_px);
   b.Field("max_features_per_frame", &o->max_features_per_frame, "0 = no limit");
+}
+
+void BindDatabaseOptions(Binder& b, DatabaseOptions* o) {
+  b.Field("use_direct_index", &o->use_direct_index);
+  b.Field("direct_index_level", &o->direct_index_level, "node level of the direct index");
+  b.CheckValid(o);
+}
+
+void BindLoopDetectorOptions(Binder& b, LoopDetectorOptions* o) {
+  b.Section("database", &o->database, BindDatabaseOptions);
+  b.Field("exclude_recent", &o->exclude_recent, "frames before the query that cannot be loops");
+  b.Field("max_results", &o->max_results);
+  b.Field("min_normalised_score", &o->min_normalised_score, "alpha of DBoW2");
+  b.Field("min_normaliser", &o->min_normaliser);
+  b.Field("island_gap", &o->island_gap);
+  b.Field("min_consistent_frames", &o->min_consistent_frames, "temporal consistency");
+  b.Field("max_hamming", &o->max_hamming, "bits");
+  b.Field("max_l2", &o->max_l2);
+  b.Field("ratio", &o->ratio);
+  b.Field("geometric_check", &o->geometric_check);
+  b.Field("min_inliers", &o->min_inliers);
+  b.Field("min_inlier_ratio", &o->min_inlier_ratio);
+  b.Section("ransac", &o->ransac, BindRansacOptions, "geometric verification");
+  b.CheckValid(o);
+}
+
+void BindDepthAlignmentOptions(Binder& b, DepthAlignmentOptions* o) {
+  b.Field("stride_px", &o->stride_px);
+  b.Field("normal_radius", &o->normal_radius);
+  b.Field("dense_weight", &o->dense_weight);
+  b.Field("source_step", &o->source_step);
+  b.Field("max_iterations", &o->max_iterations);
+  b.Field("max_distance_m", &o->max_distance_m);
+  b.Field("max_normal_angle_deg", &o->max_normal_angle_deg);
+  b.Field("max_relative_jump", &o->max_relative_jump);
+  b.Field("huber_k", &o->huber_k);
+  b.Field("min_depth_m", &o->min_depth_m);
+  b.Field("max_depth_m", &o->max_depth_m);
+  b.Field("min_associations", &o->min_associations);
+  b.Field("max_correction_m", &o->max_correction_m);
+  b.Field("max_correction_deg", &o->max_correction_deg);
+  b.Field("convergence_m", &o->convergence_m);
+  b.Field("convergence_rad", &o->convergence_rad);
+  b.CheckValid(o);
+}
+
+void BindRgbdGraphSlamOptions(Binder& b, RgbdGraphSlamOptions* o) {
+  b.Section("frontend", &o->frontend, BindFrontendOptions,
+            "its own frontend (default: Munoz et al.'s; the top-level frontend is not used)");
+  b.Field("subpixel_window_px", &o->subpixel_window_px, "0: off");
+  b.Section("ransac", &o->ransac, BindRansacOptions, "3-point egomotion");
+  b.Field("virtual_baseline_m", &o->virtual_baseline_m, "<= 0: from the depth noise model");
+  b.Field("min_correspondences", &o->min_correspondences);
+  b.Field("min_inliers", &o->min_inliers);
+  b.Field("min_inlier_ratio", &o->min_inlier_ratio);
+  b.Field("max_translation_m", &o->max_translation_m, "frame to frame, beyond: failed");
+  b.Field("max_rotation_deg", &o->max_rotation_deg);
+  b.Field("information_scale", &o->information_scale);
+  b.Field("dense_refinement", &o->dense_refinement, "point-to-plane ICP on the depth images");
+  b.Section("dense", &o->dense, BindDepthAlignmentOptions);
+  b.Field("dense_keep_nodes", &o->dense_keep_nodes);
+  b.Field("dense_keyframe_every", &o->dense_keyframe_every);
+  b.Field("neighbourhood_loops", &o->neighbourhood_loops, "loops near the current pose (paper)");
+  b.Field("neighbourhood_radius_m", &o->neighbourhood_radius_m);
+  b.Field("neighbourhood_max_angle_deg", &o->neighbourhood_max_angle_deg);
+  b.Field("neighbourhood_min_separation", &o->neighbourhood_min_separation);
+  b.Field("loop_separation", &o->loop_separation, "nodes; from here on an edge is a loop");
+  b.Field("local_candidates", &o->local_candidates);
+  b.Field("loop_candidates", &o->loop_candidates);
+  b.Field("neighbourhood_every", &o->neighbourhood_every);
+  b.Field("loop_min_inliers", &o->loop_min_inliers);
+  b.Field("loop_min_inlier_ratio", &o->loop_min_inlier_ratio);
+  b.Field("loop_max_hamming", &o->loop_max_hamming);
+  b.Field("loop_ratio", &o->loop_ratio);
+  b.Field("vocabulary_loops", &o->vocabulary_loops, "needs estimator.rgbd_graph.vocabulary");
+  b.Section("loop_detector", &o->loop_detector, BindLoopDetectorOptions);
+  b.Section("pose_graph", &o->pose_graph, BindPoseGraphOptions);
+  b.Field("optimize_interval", &o->optimize_interval, "nodes between optimisations at most");
+  b.Field("background_optimization", &o->background_optimization);
+  b.Field("background_apply_after", &o->background_apply_after);
+  b.Field("max_consecutive_failures", &o->max_consecutive_failures, "then re-anchor");
+  b.Field("reanchor_information", &o->reanchor_information);
+  b.Field("build_map", &o->build_map, "voxel map (map.ply)");
+  b.Section("map", &o->map, BindVoxelMapOptions);
+  b.Field("map_pixel_stride", &o->map_pixel_stride);
+  b.Field("map_every_nodes", &o->map_every_nodes);
+  b.Field("map_max_depth_m", &o->map_max_depth_m);
+  b.CheckValid(o);
 }
 
 }  // namespace rsslam

@@ -52,7 +52,8 @@ size_t FramesToRun(size_t available, size_t max_frames) {
   return max_frames > 0 && max_frames < available ? max_frames : available;
 }
 
-// Images through the frontend, loading frame i + 1 while frame i is processed.
+// Images through the frontend (none: the images themselves), loading frame
+// i + 1 while frame i is processed.
 class ImageSource : public FrameSource {
  public:
   using Loader = std::function<Frame(size_t)>;
@@ -76,7 +77,10 @@ class ImageSource : public FrameSource {
     out.index = frame.index;
     out.timestamp = frame.timestamp;
     out.T_w_c_true = frame.T_w_c;
-    out.measurements = frontend_->Process(frame);
+    if (frontend_)
+      out.measurements = frontend_->Process(frame);
+    else
+      out.image = std::move(frame);
     return out;
   }
   const Frontend* frontend() const override { return frontend_.get(); }
@@ -131,7 +135,7 @@ std::unique_ptr<Frontend> CreateFrontend(const ExperimentConfig& config,
   }
 }
 
-std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config) {
+std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, SourceOutput output) {
   std::unique_ptr<Dataset> opened;
   try {
     opened = OpenDataset(config.dataset.ReaderOptions());
@@ -155,7 +159,8 @@ std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config) {
   info.has_imu = calibration.imu_rate_hz > 0 && calibration.T_b_c.has_value();
   if (calibration.T_b_c) info.T_b_c = *calibration.T_b_c;
   info.has_ground_truth = dataset->ground_truth() != nullptr;
-  auto frontend = CreateFrontend(config, calibration);
+  info.calibration = calibration;
+  auto frontend = output == SourceOutput::kImages ? nullptr : CreateFrontend(config, calibration);
   auto load = [dataset](size_t i) { return dataset->Load(i); };
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
@@ -188,27 +193,15 @@ SimulationOptions SimulationFor(const ExperimentConfig& config) {
   return o;
 }
 
-DatasetCalibration SimCalibration(const SimulationOptions& o) {
-  DatasetCalibration c;
-  c.camera = o.camera;
-  c.original_camera = o.camera;
-  if (o.sensor == SensorKind::kStereo) c.stereo = o.Rig();
-  if (o.sensor == SensorKind::kRgbd) c.rgbd = o.Rgbd();
-  if (o.imu) {
-    c.T_b_c = o.imu->T_b_c;
-    c.imu_rate_hz = o.imu->rate_hz;
-  }
-  return c;
-}
-
 std::string SimName(const std::string& world_path) {
   return "sim_" + fs::path(world_path).stem().string();
 }
 
-std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& config) {
+std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& config,
+                                                   SourceOutput output) {
   auto sim = std::make_shared<const Simulation>(SimulationFor(config));
   const SimulationOptions& o = sim->options();
-  const DatasetCalibration calibration = SimCalibration(o);
+  const DatasetCalibration calibration = SimulationCalibration(o);
   SourceInfo info;
   info.name = SimName(config.dataset.reader.path);
   info.frames = sim->size();
@@ -219,20 +212,9 @@ std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& confi
     info.gravity_w = sim->imu()->gravity_w();
   }
   info.has_ground_truth = true;
-  auto frontend = CreateFrontend(config, calibration);
-  auto load = [sim](size_t i) {
-    const SimFrame s = sim->Render(i);
-    Frame f;
-    f.index = s.index;
-    f.timestamp = s.timestamp;
-    f.left = s.left;
-    f.right = s.right;
-    f.color = s.color;
-    f.depth = s.depth;
-    f.imu = s.imu;
-    f.T_w_c = s.T_w_c;
-    return f;
-  };
+  info.calibration = calibration;
+  auto frontend = output == SourceOutput::kImages ? nullptr : CreateFrontend(config, calibration);
+  auto load = [sim](size_t i) { return ToDatasetFrame(sim->Render(i)); };
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
 
@@ -278,9 +260,14 @@ std::unique_ptr<FrameSource> OpenFeatureSimSource(const ExperimentConfig& config
 
 }  // namespace
 
-std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config) {
-  if (config.dataset.kind != DatasetSource::kSim) return OpenDatasetSource(config);
-  return config.dataset.sim.render ? OpenRenderedSimSource(config) : OpenFeatureSimSource(config);
+std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config, SourceOutput output) {
+  if (config.dataset.kind != DatasetSource::kSim) return OpenDatasetSource(config, output);
+  if (config.dataset.sim.render) return OpenRenderedSimSource(config, output);
+  if (output == SourceOutput::kImages)
+    throw InputError("dataset.sim.render", 0,
+                     std::string("estimator.kind: ") + ToString(config.estimator.kind) +
+                         " needs images; the feature-level simulator (render: false) has none");
+  return OpenFeatureSimSource(config);
 }
 
 }  // namespace rsslam

@@ -9,11 +9,10 @@
 #include <utility>
 
 #include "rsslam/core/errors.h"
-#include "rsslam/core/fastslam.h"
 #include "rsslam/experiments/frame_source.h"
 #include "rsslam/experiments/metrics.h"
 #include "rsslam/experiments/version.h"
-#include "rsslam/proposals/proposal_factory.h"
+#include "run_estimators.h"
 
 namespace rsslam {
 
@@ -40,112 +39,6 @@ double Percentile(std::vector<double> values, double q) {
   return values[lo] + (pos - static_cast<double>(lo)) * (values[hi] - values[lo]);
 }
 
-// What one estimator step gives the runner: the online pose, whether
-// tracking failed, and the estimator's own columns: deterministic ones for
-// steps.csv, wall times (ms) for timings.csv.
-struct EstimatorStep {
-  SE3 T_w_c;
-  bool failed = false;
-  double ms = 0;  // the estimator's wall time
-  CsvRow columns;
-  CsvRow timings;
-};
-
-// The estimators of `rsslam run` behind one small interface, so adding one
-// is a class here and a case in CreateEstimator.
-class RunEstimator {
- public:
-  virtual ~RunEstimator() = default;
-  virtual void Initialize(const SE3& T_w_c0) = 0;
-  virtual EstimatorStep Step(const SourceFrame& frame) = 0;
-  // The final estimate of every frame stepped, oldest first.
-  virtual Trajectory FinalTrajectory() const = 0;
-  virtual void WriteMap(const std::string& path) const = 0;
-  virtual void AddManifest(RunOutputs* outputs) const = 0;
-};
-
-class FastSlamEstimator : public RunEstimator {
- public:
-  FastSlamEstimator(const ExperimentConfig& config, const SourceInfo& info)
-      : proposal_type_(config.estimator.proposal) {
-    if (proposal_type_ == ProposalType::kImu && !info.has_imu)
-      throw InputError("estimator.proposal", 0,
-                       std::string("imu needs a dataset with an IMU; ") + info.name +
-                           " has none (EuRoC, or a world file with an imu: section)");
-    ProposalOptions po = config.estimator.proposals;
-    po.imu.gravity_w = info.gravity_w;
-    po.imu.T_b_c = info.T_b_c;
-    FastSlamOptions so = config.estimator.fastslam;
-    so.seed = config.seeds.filter;
-    try {
-      slam_ = std::make_unique<FastSlam>(
-          so, info.sensor, std::shared_ptr<Proposal>(CreateProposal(proposal_type_, po)));
-    } catch (const std::invalid_argument& e) {
-      throw InputError("estimator", 0, e.what());
-    }
-  }
-
-  void Initialize(const SE3& T_w_c0) override { slam_->Initialize(T_w_c0); }
-
-  EstimatorStep Step(const SourceFrame& frame) override {
-    const StepSummary s = slam_->Step(frame.measurements, frame.T_w_c_true);
-    EstimatorStep out;
-    out.T_w_c = s.T_w_c_mean;
-    out.failed = s.degeneracy == "too_few_matches" || s.degeneracy == "low_inlier_ratio";
-    out.ms = s.total_ms;
-    last_ess_ratio_ = s.ess_ratio;
-    CsvRow& r = out.columns;
-    r.Add("step", s.step)
-        .Add("first_frame", s.first_frame)
-        .Add("ess", s.ess)
-        .Add("ess_ratio", s.ess_ratio)
-        .Add("resampled", s.resampled)
-        .Add("hypotheses", s.num_hypotheses)
-        .Add("inlier_ratio", s.inlier_ratio)
-        .Add("degeneracy", s.degeneracy)
-        .Add("best_particle", s.best_particle)
-        .Add("landmarks", s.landmarks)
-        .Add("associated", s.associated)
-        .Add("gated", s.gated)
-        .Add("new_landmarks", s.new_landmarks)
-        .Add("deleted_landmarks", s.deleted_landmarks)
-        .Add("mean_landmarks", s.mean_landmarks)
-        .Add("nees", s.nees)
-        .Add("position_error", s.position_error);
-    out.timings.Add("prepare_ms", s.prepare_ms)
-        .Add("particles_ms", s.particles_ms)
-        .Add("resample_ms", s.resample_ms);
-    return out;
-  }
-
-  Trajectory FinalTrajectory() const override { return slam_->BestTrajectory(); }
-  void WriteMap(const std::string& path) const override {
-    WriteLandmarksPly(slam_->BestMap(), path);
-  }
-  void AddManifest(RunOutputs* outputs) const override {
-    outputs->SetManifestField("proposal", ToString(proposal_type_));
-    outputs->SetManifestField("particles", slam_->options().num_particles);
-  }
-  double last_ess_ratio() const { return last_ess_ratio_; }
-
- private:
-  ProposalType proposal_type_;
-  std::unique_ptr<FastSlam> slam_;
-  double last_ess_ratio_ = 1;
-};
-
-std::unique_ptr<RunEstimator> CreateEstimator(const ExperimentConfig& config,
-                                              const SourceInfo& info) {
-  switch (config.estimator.kind) {
-    case EstimatorKind::kFastSlam: return std::make_unique<FastSlamEstimator>(config, info);
-    case EstimatorKind::kEkf1Point:
-    case EstimatorKind::kRgbdGraph: break;
-  }
-  throw InputError("estimator.kind", 0,
-                   std::string(ToString(config.estimator.kind)) +
-                       " cannot be run by `rsslam run` in this build; runnable: fastslam");
-}
-
 // The frontend's stage timings as fixed columns (every row has the same).
 void AddFrontendTimings(const SourceFrame& f, CsvRow* row) {
   const StageTimings& t = f.measurements.timings;
@@ -166,7 +59,7 @@ class ProgressBar {
  public:
   ProgressBar(std::ostream* out, bool terminal, size_t total)
       : out_(out), terminal_(terminal), total_(total) {}
-  void Update(size_t done, double ess_ratio, bool force = false) {
+  void Update(size_t done, const std::string& status, bool force = false) {
     if (!out_) return;
     const double t = clock_.Seconds();
     const bool decile = total_ > 0 && done * 10 / total_ != last_decile_;
@@ -177,8 +70,8 @@ class ProgressBar {
     const int width = 30;
     const int filled = total_ ? static_cast<int>(width * done / total_) : width;
     char line[200];
-    std::snprintf(line, sizeof line, "[%-*s] %zu/%zu frames  %.1f fps  ESS/N %.2f  %.0f s",
-                  width, std::string(filled, '#').c_str(), done, total_, fps, ess_ratio, t);
+    std::snprintf(line, sizeof line, "[%-*s] %zu/%zu frames  %.1f fps  %s  %.0f s", width,
+                  std::string(filled, '#').c_str(), done, total_, fps, status.c_str(), t);
     if (terminal_)
       *out_ << '\r' << line << std::flush;
     else
@@ -232,7 +125,7 @@ Json TrajectoryMetrics(const std::vector<SE3>& reference, const std::vector<SE3>
 
 RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& options) {
   // Everything that can fail on bad input happens before the folder exists.
-  std::unique_ptr<FrameSource> source = OpenFrameSource(config);
+  std::unique_ptr<FrameSource> source = OpenFrameSource(config, EstimatorInput(config));
   const SourceInfo& info = source->info();
   std::unique_ptr<RunEstimator> estimator = CreateEstimator(config, info);
 
@@ -248,7 +141,6 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
 
   ProgressBar progress(config.output.progress ? options.progress : nullptr,
                        options.progress_is_terminal, info.frames);
-  const auto* fastslam = dynamic_cast<const FastSlamEstimator*>(estimator.get());
   std::vector<double> frame_ms;
   Trajectory truth_by_step;  // ground truth of every stepped frame
   bool all_truth = info.has_ground_truth;
@@ -267,7 +159,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
     // against the last processed frame, frontend.h) and gets no row.
     if (f.measurements.skipped && initialised) {
       ++skipped;
-      progress.Update(i + 1, fastslam ? fastslam->last_ess_ratio() : 1);
+      progress.Update(i + 1, estimator->ProgressStatus());
       continue;
     }
     if (!initialised) {
@@ -275,6 +167,11 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
       initialised = true;
     }
     EstimatorStep step = estimator->Step(f);
+    if (step.skipped) {  // the estimator's own gate (rgbd_graph)
+      ++skipped;
+      progress.Update(i + 1, estimator->ProgressStatus());
+      continue;
+    }
     failed += step.failed ? 1 : 0;
     row.Add("failed", step.failed);
     row.Append(step.columns);
@@ -294,14 +191,15 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
       outputs.AppendStep(row, timings);
     else
       outputs.SetFramesDone(outputs.frames_done() + 1);
-    progress.Update(i + 1, fastslam ? fastslam->last_ess_ratio() : 1);
+    progress.Update(i + 1, estimator->ProgressStatus());
   }
-  progress.Update(outputs.frames_done(), fastslam ? fastslam->last_ess_ratio() : 1, true);
+  progress.Update(outputs.frames_done(), estimator->ProgressStatus(), true);
   progress.Done();
   const bool interrupted = RunOutputs::Interrupted();
   const double elapsed = run_clock.Seconds();
 
   // Final trajectory and metrics from what was processed.
+  if (initialised) estimator->Finish();
   const Trajectory estimate = initialised ? estimator->FinalTrajectory() : Trajectory();
   outputs.WriteTrajectory("trajectory.tum", estimate, TrajectoryFormat::kTum);
   if (config.output.trajectory_native && info.native_format != TrajectoryFormat::kTum) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "rsslam/core/rng.h"
 #include "rsslam/frontends/sim/sim_random.h"
 
 namespace rsslam {
@@ -74,6 +75,11 @@ bool FeatureSimOptions::IsValid(std::string* error) const {
   if (!nonneg(pixel_sigma)) return fail("pixel_sigma must be non-negative");
   if (!(std::isfinite(outlier_ratio) && outlier_ratio >= 0 && outlier_ratio < 1))
     return fail("outlier_ratio must be in [0, 1)");
+  if (!(std::isfinite(near_outlier_ratio) && near_outlier_ratio >= 0 && near_outlier_ratio < 1))
+    return fail("near_outlier_ratio must be in [0, 1)");
+  if (!(std::isfinite(near_outlier_min_px) && std::isfinite(near_outlier_max_px) &&
+        near_outlier_min_px >= 0 && near_outlier_max_px >= near_outlier_min_px))
+    return fail("need 0 <= near_outlier_min_px <= near_outlier_max_px");
   if (num_points < 1) return fail("num_points must be at least 1");
   if (!nonneg(box_margin)) return fail("box_margin must be non-negative");
   if (!(std::isfinite(corridor_half_width) && corridor_half_width > 0))
@@ -249,7 +255,40 @@ FrameMeasurements FeatureSimulator::Frame(size_t i) const {
     }
     out.features.push_back(f);
   }
+  if (options_.near_outlier_ratio > 0) AddNearMismatches(i, rig, rgbd, &out);
   return out;
+}
+
+void FeatureSimulator::AddNearMismatches(size_t i, const StereoRig& rig, const RgbdCamera& rgbd,
+                                         FrameMeasurements* frame) const {
+  const PinholeCamera& cam = options_.camera;
+  CounterRng rng(options_.seed, i, 0, kNearOutlierStream);
+  for (Feature& f : frame->features) {
+    if (!(rng.Uniform() < options_.near_outlier_ratio)) continue;
+    const double r = options_.near_outlier_min_px +
+                     (options_.near_outlier_max_px - options_.near_outlier_min_px) * rng.Uniform();
+    const double a = 2.0 * M_PI * rng.Uniform();
+    const Eigen::Vector2d shift = r * Eigen::Vector2d(std::cos(a), std::sin(a));
+    const Eigen::Vector2d uv = f.uv + shift;
+    if (!cam.InImage(uv)) continue;
+    f.uv = uv;
+    f.bearing = cam.Bearing(uv);
+    f.true_point_id = -1;
+    // The right image's match moves along (same disparity), the depth stays;
+    // the point's covariance keeps its form at the new pixel.
+    const double sigma = frame->pixel_sigma;
+    Eigen::Matrix3d J;
+    if (f.HasStereo()) {
+      f.u_right += shift.x();
+      f.p_c = rig.Triangulate(Eigen::Vector3d(f.uv.x(), f.u_right, f.uv.y()), &J);
+      f.cov_p_c = sigma * sigma * J * J.transpose();
+    } else if (f.HasDepth()) {
+      f.p_c = rgbd.Backproject(Eigen::Vector3d(f.uv.x(), f.uv.y(), f.depth), &J);
+      const double sz = options_.depth_noise.Sigma(f.depth);
+      f.cov_p_c = J * Eigen::Vector3d(sigma * sigma, sigma * sigma, sz * sz).asDiagonal() *
+                  J.transpose();
+    }
+  }
 }
 
 }  // namespace rsslam

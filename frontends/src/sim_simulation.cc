@@ -604,4 +604,30 @@ SimFrame Simulation::Render(size_t i) const {
   return frame;
 }
 
+Frame ToDatasetFrame(const SimFrame& s) {
+  Frame f;
+  f.index = s.index;
+  f.timestamp = s.timestamp;
+  f.left = s.left;
+  f.right = s.right;
+  f.color = s.color;
+  f.depth = s.depth;
+  f.imu = s.imu;
+  f.T_w_c = s.T_w_c;
+  return f;
+}
+
+DatasetCalibration SimulationCalibration(const SimulationOptions& o) {
+  DatasetCalibration c;
+  c.camera = o.camera;
+  c.original_camera = o.camera;
+  if (o.sensor == SensorKind::kStereo) c.stereo = o.Rig();
+  if (o.sensor == SensorKind::kRgbd) c.rgbd = o.Rgbd();
+  if (o.imu) {
+    c.T_b_c = o.imu->T_b_c;
+    c.imu_rate_hz = o.imu->rate_hz;
+  }
+  return c;
+}
+
 }  // namespace rsslam

@@ -21,12 +21,15 @@
 #include <string>
 
 #include "rsslam/core/camera.h"
+#include "rsslam/core/ekf_slam.h"
 #include "rsslam/core/fastslam.h"
 #include "rsslam/experiments/config_schema.h"
 #include "rsslam/experiments/metrics.h"
+#include "rsslam/experiments/rgbd_graph_slam.h"
 #include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/frontend.h"
 #include "rsslam/frontends/sim/feature_simulator.h"
+#include "rsslam/proposals/ekf_five_point.h"
 #include "rsslam/proposals/proposal_factory.h"
 
 namespace rsslam {
@@ -70,12 +73,29 @@ enum class EstimatorKind { kFastSlam, kEkf1Point, kRgbdGraph };
 const char* ToString(EstimatorKind kind);  // "fastslam", "ekf_1point", "rgbd_graph"
 EstimatorKind EstimatorKindFromString(const std::string& name);
 
+// kind: ekf_1point, Civera et al.'s EKF: the filter's options (the seed
+// comes from seeds.filter, the IMU's gravity and mounting from the dataset)
+// and its outlier rejection, 1-point RANSAC or, for the comparison, 5-point.
+struct EkfEstimatorConfig {
+  EkfSlamOptions filter;
+  EkfOutlierRejectionType rejection = EkfOutlierRejectionType::kOnePoint;
+  EkfRejectionOptions rejection_options;
+};
+
+// kind: rgbd_graph, Munoz et al.'s RGB-D graph SLAM with its own frontend.
+struct RgbdGraphEstimatorConfig {
+  RgbdGraphSlamOptions slam;
+  std::string vocabulary;  // vocabulary file (`rsslam vocab train`) for its loops; "": none
+};
+
 struct EstimatorConfig {
   EstimatorKind kind = EstimatorKind::kFastSlam;
   // FastSLAM: its options (the seed comes from seeds.filter) and proposal.
   FastSlamOptions fastslam;
   ProposalType proposal = ProposalType::kRsStereo3pt;
   ProposalOptions proposals;  // every proposal's options; `proposal` picks the one used
+  EkfEstimatorConfig ekf;
+  RgbdGraphEstimatorConfig rgbd_graph;
   bool IsValid(std::string* error) const;
 };
 
@@ -119,6 +139,8 @@ void BindEurocOptions(Binder& b, EurocOptions* options);
 void BindTumOptions(Binder& b, TumOptions* options);
 void BindSimDatasetConfig(Binder& b, SimDatasetConfig* sim);
 void BindDatasetConfig(Binder& b, DatasetConfig* dataset);
+void BindEkfEstimatorConfig(Binder& b, EkfEstimatorConfig* ekf);
+void BindRgbdGraphEstimatorConfig(Binder& b, RgbdGraphEstimatorConfig* rgbd);
 void BindEstimatorConfig(Binder& b, EstimatorConfig* estimator);
 void BindSeedsConfig(Binder& b, SeedsConfig* seeds);
 void BindRpeOptions(Binder& b, RpeOptions* rpe);

@@ -12,18 +12,29 @@
 // camera mounting (the dataset's calibration).
 #pragma once
 
+#include "rsslam/core/ekf_slam.h"
 #include "rsslam/core/fastslam.h"
+#include "rsslam/core/pose_graph.h"
 #include "rsslam/core/resampling.h"
+#include "rsslam/core/voxel_map.h"
 #include "rsslam/experiments/config_schema.h"
+#include "rsslam/experiments/rgbd_graph_slam.h"
 #include "rsslam/frontends/frontend.h"
 #include "rsslam/frontends/sim/feature_simulator.h"
+#include "rsslam/proposals/ekf_five_point.h"
 #include "rsslam/proposals/proposal_factory.h"
+#include "rsslam/vocab/loop_detector.h"
 
 namespace rsslam {
 
 // core/
 void BindResamplingOptions(Binder& b, ResamplingOptions* o);
 void BindFastSlamOptions(Binder& b, FastSlamOptions* o);
+// The IMU's gravity and camera mounting are not bound (the dataset's).
+void BindEkfSlamOptions(Binder& b, EkfSlamOptions* o);
+void BindOnePointRansacOptions(Binder& b, OnePointRansacOptions* o);
+void BindPoseGraphOptions(Binder& b, PoseGraphOptions* o);
+void BindVoxelMapOptions(Binder& b, VoxelMapOptions* o);
 
 // proposals/
 void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o);
@@ -34,6 +45,7 @@ void BindMonocularScaleOptions(Binder& b, MonocularScaleOptions* o);
 void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o);
 void BindImuProposalOptions(Binder& b, ImuProposalOptions* o);
 void BindProposalOptions(Binder& b, ProposalOptions* o);
+void BindFivePointRejectionOptions(Binder& b, FivePointRejectionOptions* o);
 
 // frontends/
 void BindFeatureOptions(Binder& b, FeatureOptions* o);
@@ -49,5 +61,13 @@ void BindFrontendOptions(Binder& b, FrontendOptions* o);
 // The feature-level simulator's measurement options (its sensor, camera and
 // seed come from the world file and seeds.noise).
 void BindFeatureSimOptions(Binder& b, FeatureSimOptions* o);
+
+// vocab/
+void BindDatabaseOptions(Binder& b, DatabaseOptions* o);
+void BindLoopDetectorOptions(Binder& b, LoopDetectorOptions* o);
+
+// experiments/: the RGB-D graph SLAM, its frontend included.
+void BindDepthAlignmentOptions(Binder& b, DepthAlignmentOptions* o);
+void BindRgbdGraphSlamOptions(Binder& b, RgbdGraphSlamOptions* o);
 
 }  // namespace rsslam

@@ -20,6 +20,7 @@
 #include "rsslam/core/trajectory.h"
 #include "rsslam/core/trajectory_io.h"
 #include "rsslam/experiments/config.h"
+#include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/frontend.h"
 
 namespace rsslam {
@@ -33,6 +34,9 @@ struct SourceInfo {
   SE3 T_b_c;               // camera in the IMU frame (identity without IMU)
   Eigen::Vector3d gravity_w = Eigen::Vector3d(0, 0, -9.81);  // in the ground truth's world
   bool has_ground_truth = false;
+  // The sensor's calibration (dataset.camera applied); empty for the
+  // feature-level simulator.
+  DatasetCalibration calibration;
 };
 
 struct SourceFrame {
@@ -40,7 +44,9 @@ struct SourceFrame {
   double timestamp = 0;  // s
   std::optional<SE3> T_w_c_true;  // ground truth of the (left) camera, when known
   // measurements.skipped: the optical-flow gate found too little motion.
+  // Empty when the source gives images (SourceOutput::kImages).
   FrameMeasurements measurements;
+  std::optional<Frame> image;  // the frame itself, with SourceOutput::kImages
   double load_ms = 0;  // waiting for the frame's images (read or render)
 };
 
@@ -58,9 +64,15 @@ class FrameSource {
   SourceInfo info_;
 };
 
+// What a source gives: measurements from the config's frontend (FastSLAM,
+// the EKF), or the images for an estimator with its own frontend (the RGB-D
+// graph SLAM), which the feature-level simulator cannot give.
+enum class SourceOutput { kMeasurements, kImages };
+
 // Opens the dataset or builds the simulation the config names and checks
 // it (files, calibration, sensor). Throws InputError naming the config key
 // or the file for anything wrong, before any frame is processed.
-std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config);
+std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config,
+                                             SourceOutput output = SourceOutput::kMeasurements);
 
 }  // namespace rsslam

@@ -14,6 +14,11 @@
 //               landmark, the kind RANSAC must reject;
 //   kFreshTrack: track_id = num_points + i * num_points + j (j the slot in the
 //               frame), an id that never repeats: a spurious new track.
+// Near mismatches (each feature of a frame independently with probability
+// near_outlier_ratio, after the above): the observation moved by
+// near_outlier_min_px to near_outlier_max_px in a random direction, track
+// kept, true_point_id = -1: a wrong match on a repeated texture, which falls
+// inside a filter's search ellipse so that only RANSAC can reject it.
 #pragma once
 
 #include <cstdint>
@@ -56,6 +61,9 @@ struct FeatureSimOptions {
   double pixel_sigma = 1.0;     // px, Gaussian noise on u, v (and u_right)
   double outlier_ratio = 0.0;   // epsilon in [0, 1)
   OutlierKind outlier_kind = OutlierKind::kMismatch;
+  double near_outlier_ratio = 0.0;  // in [0, 1)
+  double near_outlier_min_px = 3.0;
+  double near_outlier_max_px = 8.0;
   int num_points = 4000;
   PointLayout layout = PointLayout::kFrustum;
   double box_margin = 3.0;             // m, kBox / kRoomWalls
@@ -94,6 +102,12 @@ class FeatureSimulator {
   std::vector<int64_t> VisiblePoints(size_t i) const;
 
  private:
+  // Counter-based stream of the near mismatches, kept apart from the frame's
+  // noise stream so that enabling them leaves every other draw as it was.
+  static constexpr uint32_t kNearOutlierStream = 31;
+  void AddNearMismatches(size_t i, const StereoRig& rig, const RgbdCamera& rgbd,
+                         FrameMeasurements* frame) const;
+
   FeatureSimOptions options_;
   Trajectory truth_;
   std::vector<Eigen::Vector3d> points_w_;

@@ -40,6 +40,7 @@
 #include "rsslam/core/camera.h"
 #include "rsslam/core/frame_measurements.h"
 #include "rsslam/core/trajectory.h"
+#include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/sim/imu_simulator.h"
 #include "rsslam/frontends/sim/renderer.h"
 #include "rsslam/frontends/sim/trajectory_profiles.h"
@@ -128,6 +129,13 @@ class Simulation {
   std::unique_ptr<Renderer> renderer_;
   Trajectory ground_truth_;
 };
+
+// A rendered frame as a dataset reader's Frame (images, IMU samples, ground
+// truth), so rendered sequences go through the same frontends and systems.
+Frame ToDatasetFrame(const SimFrame& frame);
+// The calibration a dataset reader would give for the simulation's sensor:
+// the camera, the stereo rig or RGB-D camera, and the IMU mounting and rate.
+DatasetCalibration SimulationCalibration(const SimulationOptions& options);
 
 // Throws InputError (the world file, the trajectory line, the primitive and
 // its line) when a camera centre of `poses` (and, for stereo, the right
