@@ -269,21 +269,31 @@ TEST(FrontendRealData, EurocStandingStillIsGated) {
   EXPECT_GT(all.stats.tracks.mean_length_matched, 4);
 }
 
+// With ORB the gate finds its own corners; with Shi-Tomasi it tracks the
+// features' corners (one detection a frame, frontend.cc).
 TEST(FrontendRealData, RepeatedImageIsGated) {
   RSSLAM_REQUIRE_SHARED_DATA(root, "kitti_odometry");
   const auto ds = OpenDataset(Kitti(root, "06"));
-  FrontendOptions options = KittiFrontend();
-  options.gate.enabled = true;
-  auto frontend = Frontend::Create(options, ds->calibration());
-  Frame f = ds->Load(10);
-  int skipped = 0;
-  for (int i = 0; i < 5; ++i) {
-    f.index = i;
-    skipped += frontend->Process(f).skipped ? 1 : 0;
+  for (FeatureType type : {FeatureType::kOrb, FeatureType::kShiTomasi}) {
+    SCOPED_TRACE(ToString(type));
+    FrontendOptions options = KittiFrontend();
+    options.features.type = type;
+    options.gate.enabled = true;
+    auto frontend = Frontend::Create(options, ds->calibration());
+    Frame f = ds->Load(10);
+    int skipped = 0;
+    for (int i = 0; i < 5; ++i) {
+      f.index = i;
+      const FrameMeasurements m = frontend->Process(f);
+      skipped += m.skipped ? 1 : 0;
+      if (i > 0) {
+        EXPECT_GE(frontend->last_report().gate.tracked, options.gate.min_tracked);
+      }
+    }
+    EXPECT_EQ(skipped, 4);
+    EXPECT_EQ(frontend->Stats().skipped, 4);
+    EXPECT_FALSE(frontend->Process(ds->Load(12)).skipped);  // the car moved on
   }
-  EXPECT_EQ(skipped, 4);
-  EXPECT_EQ(frontend->Stats().skipped, 4);
-  EXPECT_FALSE(frontend->Process(ds->Load(12)).skipped);  // the car moved on
 }
 
 TEST(FrontendRealData, BadInput) {

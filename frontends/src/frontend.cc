@@ -1,6 +1,8 @@
 #include "rsslam/frontends/frontend.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include "frontend_util.h"
@@ -157,7 +159,9 @@ FrameMeasurements Frontend::Process(const Frame& frame) {
   report.frame_index = m.frame_index;
   ++stats_.frames;
 
-  report.gate = gate_.Check(frame.left);
+  // With Shi-Tomasi features the gate tracks the features' own corners.
+  const bool shared_corners = options_.features.type == FeatureType::kShiTomasi;
+  report.gate = gate_.Check(frame.left, !shared_corners);
   m.timings.Add("gate", report.gate.ms);
   if (report.gate.skip) {
     m.skipped = report.skipped = true;
@@ -168,6 +172,17 @@ FrameMeasurements Frontend::Process(const Frame& frame) {
   }
 
   FeatureSet set = extractor_->Extract(frame.left);
+  if (shared_corners && options_.gate.enabled) {
+    std::vector<size_t> order(set.keypoints.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      return set.keypoints[a].response > set.keypoints[b].response;
+    });
+    std::vector<cv::Point2f> corners;
+    corners.reserve(order.size());
+    for (size_t i : order) corners.push_back(set.keypoints[i].pt);
+    gate_.SetReferenceCorners(std::move(corners));
+  }
   m.timings.Add("detect", set.detect_ms);
   m.timings.Add("describe", set.describe_ms);
   report.features = static_cast<int>(set.size());

@@ -37,23 +37,37 @@ void OpticalFlowGate::Reset() {
   reference_.release();
   reference_corners_.clear();
   checked_ = skipped_ = 0;
+  accepted_last_ = false;
 }
 
-void OpticalFlowGate::SetReference(const cv::Mat& gray, std::vector<cv::Mat> pyramid) {
+void OpticalFlowGate::SetReference(const cv::Mat& gray, std::vector<cv::Mat> pyramid,
+                                   bool detect_corners) {
   reference_ = gray.clone();  // the caller may reuse its buffer
   reference_corners_.clear();
-  if (!gray.empty()) {
+  if (!gray.empty() && detect_corners) {
     cv::goodFeaturesToTrack(gray, reference_corners_, options_.max_corners, options_.corner_quality,
                             options_.corner_min_distance_px);
   }
   reference_pyramid_ = std::move(pyramid);  // reused from Check when it was built there
+  BuildReferencePyramid();
+}
+
+void OpticalFlowGate::BuildReferencePyramid() {
   const cv::Size win(options_.window_px, options_.window_px);
   if (!reference_corners_.empty() && reference_pyramid_.empty())
-    cv::buildOpticalFlowPyramid(gray, reference_pyramid_, win, options_.pyramid_levels, true,
+    cv::buildOpticalFlowPyramid(reference_, reference_pyramid_, win, options_.pyramid_levels, true,
                                 cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
 }
 
-GateDecision OpticalFlowGate::Check(const cv::Mat& gray) {
+void OpticalFlowGate::SetReferenceCorners(std::vector<cv::Point2f> corners) {
+  if (!accepted_last_ || reference_.empty()) return;
+  if (corners.size() > static_cast<size_t>(options_.max_corners))
+    corners.resize(options_.max_corners);
+  reference_corners_ = std::move(corners);
+  BuildReferencePyramid();
+}
+
+GateDecision OpticalFlowGate::Check(const cv::Mat& gray, bool detect_corners) {
   frontend_internal::Stopwatch watch;
   GateDecision d;
   ++checked_;
@@ -91,8 +105,9 @@ GateDecision OpticalFlowGate::Check(const cv::Mat& gray) {
       d.skip = d.median_motion_px < options_.min_median_motion_px;
     }
   }
+  accepted_last_ = !d.skip && options_.enabled;
   if (d.skip) ++skipped_;
-  else if (options_.enabled) SetReference(gray, std::move(pyramid));
+  else if (options_.enabled) SetReference(gray, std::move(pyramid), detect_corners);
   d.ms = watch.ElapsedMs();
   return d;
 }

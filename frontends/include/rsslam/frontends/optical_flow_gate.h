@@ -48,20 +48,28 @@ class OpticalFlowGate {
   // Decides on `gray` (8-bit) against the last frame that was not skipped;
   // a frame that is not skipped becomes the new reference. The first frame
   // and every frame while the gate is disabled are processed.
-  GateDecision Check(const cv::Mat& gray);
+  // detect_corners false: the reference's corners come from the caller
+  // (SetReferenceCorners), so a processed frame is searched for Shi-Tomasi
+  // corners once, for the gate and the features alike (Munoz et al.).
+  GateDecision Check(const cv::Mat& gray, bool detect_corners = true);
+  // The corners of the frame Check just accepted, best first (the first
+  // max_corners are kept); no effect after a skip or while disabled.
+  void SetReferenceCorners(std::vector<cv::Point2f> corners);
 
   int frames_checked() const { return checked_; }
   int frames_skipped() const { return skipped_; }
   void Reset();
 
  private:
-  void SetReference(const cv::Mat& gray, std::vector<cv::Mat> pyramid);
+  void SetReference(const cv::Mat& gray, std::vector<cv::Mat> pyramid, bool detect_corners);
+  void BuildReferencePyramid();
 
   OpticalFlowGateOptions options_;
   std::vector<cv::Mat> reference_pyramid_;
   cv::Mat reference_;
   std::vector<cv::Point2f> reference_corners_;
   int checked_ = 0, skipped_ = 0;
+  bool accepted_last_ = false;  // the last Check made its frame the reference
 };
 
 }  // namespace rsslam
