@@ -1,0 +1,5 @@
+# A pose row with 11 of its 12 numbers (a column lost).
+base: kitti
+write:
+  poses/00.txt: "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 1 0.1\n1 0 0 0 0 1 0 0 0 0 1 0.2\n"
+expect: ["00.txt:2:", "12 columns"]
