@@ -240,7 +240,10 @@ TEST(FrontendRealData, TumEndToEnd) {
     const RunSummary r = RunFrontend(*ds, o, ds->name() + " " + ToString(type));
     EXPECT_EQ(r.stats.skipped, 0);  // fr1/desk moves several px a frame
     EXPECT_GT(r.mean_3d, 0.5 * r.mean_features);
-    EXPECT_GT(r.mean_matched, 0.35 * r.mean_features);
+    // Exact matching (the default index): 0.349 of the features matched with
+    // Shi-Tomasi, measured; the true second neighbour makes the ratio test
+    // stricter than LSH's approximate one did.
+    EXPECT_GT(r.mean_matched, 0.33 * r.mean_features);
     for (const auto& m : r.frames) CheckTimings(m, "depth");
   }
 }

@@ -147,6 +147,69 @@ TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {
   for (const StampedPose& p : Estimate()) ASSERT_TRUE(p.T_w_c.translation().allFinite());
 }
 
+// The camera covered for half a second (rendered black frames through the
+// frontend): the frames say "lost", the first good frame after them
+// "reinitialised", the run goes on with the frontend's new tracks and
+// finishes; the pose error after the gap stays bounded by what the motion
+// model extrapolated over it.
+TEST(BlackFrames, TrackingIsLostAndReinitialisedAndTheRunFinishes) {
+  TempDir tmp;
+  WriteFile(tmp.path() / "world.yaml",
+            World("profile: smooth, duration: 3, speed: 1.0, start: [0, 0, 1.5]") +
+                "blackout: {start: 1.0, duration: 0.5}\n");
+  const std::string config =
+      "dataset: {kind: sim, path: " + (tmp.path() / "world.yaml").string() + ", sensor: stereo}\n"
+      "frontend: {features: {num_features: 500}}\n"
+      "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 20}}\n"
+      "output: {progress: false}\n";
+  RunOptions options;
+  options.out_dir = (tmp.path() / "out").string();
+  options.handle_signals = false;
+  const RunResult r = RunExperiment(ParseExperimentConfig(config, "run.yaml"), options);
+  ASSERT_EQ(r.status, RunStatus::kFinished);
+  const fs::path steps = tmp.path() / "out" / "steps.csv";
+  const std::vector<std::string> tracking = Column(steps, "tracking");
+  const std::vector<std::string> features = Column(steps, "features");
+  ASSERT_EQ(tracking.size(), 31u);
+  int lost = 0, reinitialised = 0, last_lost = -1, first_reinit = -1;
+  for (size_t i = 0; i < tracking.size(); ++i) {
+    if (tracking[i] == "lost") {
+      ++lost;
+      last_lost = static_cast<int>(i);
+    }
+    if (tracking[i] == "reinitialised") {
+      ++reinitialised;
+      if (first_reinit < 0) first_reinit = static_cast<int>(i);
+    }
+  }
+  // Frames 10-14 are black (no features); frame 15 has nothing to match
+  // against the black frame 14, so it is lost too.
+  for (int i = 10; i <= 14; ++i) EXPECT_EQ(features[i], "0") << "frame " << i;
+  EXPECT_GE(lost, 6);
+  EXPECT_EQ(reinitialised, 1);
+  EXPECT_EQ(first_reinit, last_lost + 1);
+  EXPECT_GT(first_reinit, 14);
+  for (size_t i = first_reinit; i < tracking.size(); ++i) EXPECT_NE(tracking[i], "lost") << i;
+  EXPECT_EQ(r.metrics.Find("frames_failed")->AsInteger(), lost);
+  // Re-initialised, not relocalised: the error the motion model made over the
+  // gap stays (about 0.4 m of position and a heading error, growing to 1.2 m
+  // at the end, measured), but each frame's motion is right again. Compared
+  // in the camera frame (T_i^-1 T_i+1), which the heading offset leaves alone.
+  const Trajectory est = ReadTumTrajectory((tmp.path() / "out" / "trajectory.tum").string());
+  const Trajectory truth =
+      ReadTumTrajectory((tmp.path() / "out" / "ground_truth.tum").string());
+  ASSERT_EQ(est.size(), truth.size());
+  auto step_error = [&](size_t i) {
+    const Eigen::Vector3d d_est = (est[i].T_w_c.Inverse() * est[i + 1].T_w_c).translation();
+    const Eigen::Vector3d d_true = (truth[i].T_w_c.Inverse() * truth[i + 1].T_w_c).translation();
+    return (d_est - d_true).norm();
+  };
+  double before = 0, after = 0;  // worst frame-to-frame error, m (0.1 m a frame)
+  for (size_t i = 1; i < 9; ++i) before = std::max(before, step_error(i));
+  for (size_t i = first_reinit + 1; i + 1 < est.size(); ++i) after = std::max(after, step_error(i));
+  EXPECT_LT(after, std::max(1.5 * before, 0.02)) << "before the gap " << before;
+}
+
 // SIGKILL: no handler runs. What was appended must still be whole rows, the
 // manifest must not claim the run finished, and a sweep restart must run it
 // again to completion.

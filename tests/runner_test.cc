@@ -150,6 +150,11 @@ TEST_F(RunnerTest, RenderedStereoThroughTheFrontend) {
   ASSERT_GE(timings.size(), 2u);
   EXPECT_THAT(timings[0], HasSubstr("detect_ms"));
   EXPECT_THAT(timings[0], HasSubstr("stereo_ms"));
+  // Images too give the same bytes again (the default descriptor index is
+  // exact; FLANN's LSH would not repeat).
+  Run(config, tmp_.path() / "rendered_again");
+  for (const char* name : {"trajectory.tum", "steps.csv"})
+    EXPECT_EQ(ReadText(out / name), ReadText(tmp_.path() / "rendered_again" / name)) << name;
 }
 
 TEST_F(RunnerTest, MissingWorldFileFailsBeforeTheFolderIsMade) {

@@ -218,6 +218,7 @@ void FastSlam::Initialize(const SE3& T_w_c0, const LandmarkMap& prior_map) {
   previous_frame_.reset();
   best_ = 0;
   step_ = 0;
+  lost_frames_ = 0;
 }
 
 int64_t FastSlam::LandmarkIdOf(int64_t track_id) const {
@@ -413,6 +414,9 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     summary.num_hypotheses = stats.num_hypotheses;
     summary.inlier_ratio = stats.inlier_ratio;
     summary.degeneracy = stats.degeneracy;
+    const bool lost = stats.degeneracy == "too_few_matches" || stats.degeneracy == "low_inlier_ratio";
+    summary.tracking = lost ? "lost" : (lost_frames_ > 0 ? "reinitialised" : "ok");
+    lost_frames_ = lost ? lost_frames_ + 1 : 0;
   }
   const auto t1 = std::chrono::steady_clock::now();
 

@@ -55,7 +55,7 @@ class FastSlamEstimator : public RunEstimator {
     const StepSummary s = slam_->Step(frame.measurements, frame.T_w_c_true);
     EstimatorStep out;
     out.T_w_c = s.T_w_c_mean;
-    out.failed = s.degeneracy == "too_few_matches" || s.degeneracy == "low_inlier_ratio";
+    out.failed = s.tracking == "lost";
     out.ms = s.total_ms;
     last_ess_ratio_ = s.ess_ratio;
     CsvRow& r = out.columns;
@@ -67,6 +67,7 @@ class FastSlamEstimator : public RunEstimator {
         .Add("hypotheses", s.num_hypotheses)
         .Add("inlier_ratio", s.inlier_ratio)
         .Add("degeneracy", s.degeneracy)
+        .Add("tracking", s.tracking)
         .Add("best_particle", s.best_particle)
         .Add("landmarks", s.landmarks)
         .Add("associated", s.associated)

@@ -114,8 +114,13 @@ std::unique_ptr<DescriptorIndex> DescriptorIndex::Create(const cv::Mat& descript
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   IndexType type = options.type;
+  // Binary: FLANN's exact linear index, not LSH. FLANN seeds its LSH tables
+  // from std::random_device (lsh_table.h), so runs on images could not be
+  // repeated bit for bit; and at a frontend's sizes (hundreds to a few
+  // thousand descriptors) the exact scan measured faster (10.6 against
+  // 13.0 ms a frame, 500 ORB features, rendered stereo room).
   if (type == IndexType::kAuto)
-    type = kind == DescriptorKind::kBinary ? IndexType::kLsh : IndexType::kKdTree;
+    type = kind == DescriptorKind::kBinary ? IndexType::kLinear : IndexType::kKdTree;
   if (kind == DescriptorKind::kBinary) {
     if (!descriptors.empty() && descriptors.type() != CV_8UC1)
       throw std::invalid_argument("binary descriptors must be CV_8U rows");

@@ -50,6 +50,9 @@ bool SimulationOptions::IsValid(std::string* error) const {
       return fail("rgbd sigma_0 and k must be >= 0");
   }
   if (!image_noise.IsValid(error) || !render.IsValid(error)) return false;
+  if (!(blackout_start >= 0 && blackout_duration >= 0 &&
+        std::isfinite(blackout_start + blackout_duration)))
+    return fail("blackout start and duration must be >= 0 (s)");
   if (!trajectory.IsValid(error)) return false;
   if (imu && !imu->IsValid(error)) return false;
   if (frames < 0) return fail("frames must be >= 0");
@@ -322,7 +325,7 @@ void ParsePrimitives(const Section& root, const TextureOptions& texture, World* 
 SimulationOptions ParseRoot(const YAML::Node& doc, const std::string& file) {
   if (!doc || doc.IsNull()) throw InputError(file, 0, "the world file is empty");
   const Section root(doc, file, "",
-                     {"seed", "sensor", "camera", "stereo", "rgbd", "image_noise", "render",
+                     {"seed", "sensor", "camera", "stereo", "rgbd", "image_noise", "blackout", "render",
                       "clearance", "frames", "trajectory", "imu", "preset", "planes", "boxes",
                       "texture"});
   SimulationOptions o;
@@ -365,6 +368,11 @@ SimulationOptions ParseRoot(const YAML::Node& doc, const std::string& file) {
     o.sensor = Named(root, "sensor", SensorKindFromString);
     if (o.sensor == SensorKind::kStereo && !root.Has("stereo"))
       root.Fail("sensor", "a stereo sensor needs a 'stereo: {baseline: ...}' section");
+  }
+  if (root.Has("blackout")) {
+    const Section s = root.Sub("blackout", {"start", "duration"});
+    o.blackout_start = s.NonNegative("start", 0);
+    o.blackout_duration = s.NonNegative("duration", 0);
   }
   if (root.Has("image_noise")) {
     const Section s = root.Sub("image_noise", {"sigma", "blur", "exposure_change", "seed"});
@@ -596,6 +604,12 @@ SimFrame Simulation::Render(size_t i) const {
     cv::cvtColor(frame.color, frame.left, cv::COLOR_BGR2GRAY);
   } else {
     ApplyImageNoise(options_.image_noise, gain, MixSeed(frame_seed, 1), &frame.left);
+  }
+  const double t = frame.timestamp - ground_truth_.front().timestamp;
+  if (options_.blackout_duration > 0 && t >= options_.blackout_start &&
+      t < options_.blackout_start + options_.blackout_duration) {
+    for (cv::Mat* image : {&frame.left, &frame.right, &frame.color, &frame.depth})
+      if (!image->empty()) image->setTo(0);
   }
   if (imu_) {
     const double t_prev = i == 0 ? -1.0 : ground_truth_[i - 1].timestamp;

@@ -144,6 +144,7 @@ class FastSlam {
   SE3 T_w_c_mean_;
   int best_ = 0;
   int step_ = 0;
+  int lost_frames_ = 0;  // consecutive frames whose proposal found no motion
 };
 
 // Writes the landmarks' world points (inverse-depth ones with rho > 0

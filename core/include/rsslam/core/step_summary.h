@@ -31,6 +31,13 @@ struct StepSummary {
   // Why the proposal found this frame degenerate (standstill, pure rotation,
   // too few matches, ...); empty when it was not (ProposalStats::degeneracy).
   std::string degeneracy;
+  // Tracking: "ok"; "lost" when the proposal found no motion (too few
+  // matches or too low an inlier ratio: the particles move by its fallback
+  // motion model); "reinitialised" on the first good frame after lost ones:
+  // tracking resumes from the pose the motion model reached, new tracks
+  // making new landmarks beside the old ones. There is no relocalisation
+  // against the old map yet (that needs the vocabulary tree, issue 7).
+  std::string tracking = "ok";
 
   // Landmarks of the best particle this step.
   int best_particle = 0;

@@ -33,7 +33,9 @@ const char* ToString(IndexType type);  // "auto", "lsh", "kd_tree", "linear"
 IndexType IndexTypeFromString(const std::string& name);
 
 struct IndexOptions {
-  // kAuto: LSH for binary, KD-tree for float descriptors.
+  // kAuto: exact linear scan for binary descriptors (deterministic: FLANN's
+  // LSH is seeded from std::random_device; and faster at frontend sizes),
+  // KD-tree forest for float ones.
   IndexType type = IndexType::kAuto;
   // LSH (Muja & Lowe 2014): hash tables, key bits, multi-probe level.
   int lsh_tables = 10, lsh_key_size = 16, lsh_multi_probe = 2;

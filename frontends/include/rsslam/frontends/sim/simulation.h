@@ -12,6 +12,7 @@
 //   stereo: {baseline}                                m, > 0
 //   rgbd: {sigma_0, k, min_depth, max_depth}          DepthNoiseModel (camera.h)
 //   image_noise: {sigma, blur, exposure_change}       grey levels, px, log-gain std
+//   blackout: {start, duration}                       s: images black, no depth (camera covered)
 //   render: {near_clip, background, mipmaps}
 //   clearance: 0.05                                   m, camera to any surface
 //   frames: 200                                       0 / absent: the whole trajectory
@@ -68,6 +69,10 @@ struct SimulationOptions {
   DepthNoiseModel depth_noise{0.0, 0.0};  // RGB-D; zero: exact depth
   double min_depth = 0.1, max_depth = 10.0;  // m, RGB-D valid range
   ImageNoiseOptions image_noise;
+  // Frames with start <= t - t0 < start + duration (t0 the first frame's
+  // time) are black, with no depth: the camera covered, for tests of
+  // tracking loss and recovery. duration 0: none.
+  double blackout_start = 0, blackout_duration = 0;  // s
   RenderOptions render;
   TrajectoryOptions trajectory;
   std::optional<ImuOptions> imu;
