@@ -9,6 +9,13 @@ if(RSSLAM_SANITIZE)
   target_compile_options(rsslam_options INTERFACE
     -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(rsslam_options INTERFACE -fsanitize=address,undefined)
+  # Under ASan, Eigen stops trusting malloc's 16-byte alignment and frees
+  # aligned_allocator memory through its own header (Memory.h, on
+  # __SANITIZE_ADDRESS__), while the prebuilt OpenGV allocates with plain
+  # malloc: freeing OpenGV's complexEssentials_t read 8 bytes before the block.
+  # Keep the uninstrumented libraries' scheme (ASan's malloc is 16-aligned;
+  # Eigen's alignment assertions stay on in these Debug builds).
+  target_compile_definitions(rsslam_options INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(RSSLAM_FUZZ)  # coverage for libFuzzer in every library; the targets add -fsanitize=fuzzer
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -18,6 +25,7 @@ if(RSSLAM_FUZZ)  # coverage for libFuzzer in every library; the targets add -fsa
   target_compile_options(rsslam_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
     -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(rsslam_options INTERFACE -fsanitize=address,undefined)
+  target_compile_definitions(rsslam_options INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)  # as above
 endif()
 
 # rsslam_add_library(NAME folder ...): one library per top-level folder, sources

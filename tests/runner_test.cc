@@ -157,6 +157,27 @@ TEST_F(RunnerTest, RenderedStereoThroughTheFrontend) {
     EXPECT_EQ(ReadText(out / name), ReadText(tmp_.path() / "rendered_again" / name)) << name;
 }
 
+// dataset.sim.duration flies the world's trajectory for longer or shorter;
+// timings.csv carries the resident memory of every frame.
+TEST_F(RunnerTest, SimDurationReplacesTheWorldsAndMemoryIsLoggedPerFrame) {
+  WriteFile(tmp_.path() / "street_all.yaml", StreetWorld(0));  // 10 s at 10 Hz
+  std::string config = FeatureConfig(1);
+  config.replace(config.find("street.yaml"), 11, "street_all.yaml");
+  config.replace(config.find("sim: {render: false,"), 20, "sim: {render: false, duration: 2,");
+  const fs::path out = tmp_.path() / "short";
+  const RunResult r = Run(config, out);
+  EXPECT_EQ(r.frames, 21u);
+  const auto timings = Lines(ReadText(out / "timings.csv"));
+  ASSERT_EQ(timings.size(), 22u);
+  EXPECT_THAT(timings[0], HasSubstr(",rss_mb"));
+  const double rss = std::stod(timings.back().substr(timings.back().rfind(',') + 1));
+  EXPECT_GT(rss, 1.0);
+  // statm and getrusage count a little differently (measured 58.53 vs 58.51).
+  EXPECT_LE(rss, 1.05 * r.metrics.Find("peak_rss_mb")->AsNumber());
+  config.replace(config.find("duration: 2"), 11, "duration: -1");
+  EXPECT_THROW(ParseExperimentConfig(config, "run.yaml"), InputError);
+}
+
 TEST_F(RunnerTest, MissingWorldFileFailsBeforeTheFolderIsMade) {
   const fs::path out = tmp_.path() / "never";
   try {

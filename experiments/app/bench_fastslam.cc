@@ -17,6 +17,7 @@
 
 #include "command.h"
 #include "rsslam/core/fastslam.h"
+#include "rsslam/experiments/run_outputs.h"
 
 namespace rsslam::app {
 namespace {
@@ -35,18 +36,6 @@ class JitterProposal : public Proposal {
     return s;
   }
 };
-
-double CurrentRssMb() {
-  std::ifstream statm("/proc/self/statm");
-  long pages = 0, resident = 0;
-  statm >> pages >> resident;
-  return resident * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
-}
-double PeakRssMb() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // kB on Linux
-}
 
 struct Row {
   int particles = 0;

@@ -1,5 +1,6 @@
 #include "rsslam/experiments/config.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "rsslam/core/frame_measurements.h"
@@ -136,6 +137,12 @@ bool EstimatorConfig::IsValid(std::string* error) const {
 void BindSimDatasetConfig(Binder& b, SimDatasetConfig* s) {
   b.Field("render", &s->render,
           "true: images through the frontend; false: feature-level measurements");
+  b.Field("duration", &s->duration, "s; > 0 replaces the world's trajectory duration");
+  b.Check([s](std::string* error) {
+    if (s->duration >= 0 && std::isfinite(s->duration)) return true;
+    *error = "duration must be >= 0 (s)";
+    return false;
+  });
   b.Section("features", &s->features, BindFeatureSimOptions, "render: false only");
 }
 

@@ -178,6 +178,7 @@ SimulationOptions SimulationFor(const ExperimentConfig& config) {
     throw InputError(path, 0, "dataset.path: the world file does not exist (kind: sim)");
   SimulationOptions o = LoadSimulationOptions(path);
   o.sensor = config.dataset.reader.sensor;
+  if (config.dataset.sim.duration > 0) o.trajectory.duration_s = config.dataset.sim.duration;
   if (config.dataset.max_frames > 0) o.frames = static_cast<int>(config.dataset.max_frames);
   if (config.dataset.camera) o.camera = *config.dataset.camera;
   if (const uint64_t s = config.seeds.simulation; s != 0) {

@@ -181,7 +181,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
     AddFrontendTimings(f, &timings);
     timings.Append(step.timings).Add("estimator_ms", step.ms);
     const double ms = frame_clock.Milliseconds();
-    timings.Add("frame_ms", ms);
+    timings.Add("frame_ms", ms).Add("rss_mb", CurrentRssMb());
     frame_ms.push_back(ms);
     if (f.T_w_c_true)
       truth_by_step.push_back({f.timestamp, *f.T_w_c_true});

@@ -48,6 +48,9 @@ struct SimDatasetConfig {
   // pipeline); false: the feature-level simulator's measurements, with known
   // associations, straight to the estimator (no frontend).
   bool render = true;
+  // > 0: the world file's trajectory runs this long instead (s), e.g. a
+  // loop flown for 20,000 frames.
+  double duration = 0;
   FeatureSimOptions features;  // render: false only; sensor, camera, seed are set by the run
 };
 

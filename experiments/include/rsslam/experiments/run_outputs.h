@@ -50,6 +50,8 @@ inline bool IsRunComplete(const std::string& dir) {
 
 // Peak resident set size of this process (getrusage ru_maxrss), MiB.
 double PeakRssMb();
+// The resident set now (MB), from /proc/self/statm; 0 where unreadable.
+double CurrentRssMb();
 // UTC time as ISO 8601, e.g. "2024-05-01T12:00:00.123Z".
 std::string UtcTimestamp();
 
