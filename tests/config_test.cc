@@ -17,6 +17,8 @@
 namespace rsslam {
 namespace {
 
+using ::rsslam::testing::WriteText;
+
 using ::testing::HasSubstr;
 
 // A stand-in for an estimator's Options struct, exercising every binding.
@@ -81,10 +83,6 @@ InputError LoadError(const std::string& text, TestOptions* options = nullptr) {
   }
   ADD_FAILURE() << "no InputError for:\n" << text;
   return InputError("", 0, "");
-}
-
-void WriteFile(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream(path) << text;
 }
 
 TEST(ConfigSchema, LoadsEveryFieldKind) {
@@ -210,11 +208,11 @@ TEST(ConfigSchema, MissingDatasetPathFailsNamingThePath) {
 TEST(ConfigSchema, IncludeThenOverrideMergesMapsAndReplacesLists) {
   rsslam::testing::TempDir tmp;
   std::filesystem::create_directories(tmp.path() / "configs");
-  WriteFile(tmp.path() / "configs" / "base.yaml",
+  WriteText(tmp.path() / "configs" / "base.yaml",
             "num_particles: 10\nname: base\ninner:\n  gain: 2\n  sizes: [1, 2, 3]\n");
-  WriteFile(tmp.path() / "configs" / "mid.yaml",
+  WriteText(tmp.path() / "configs" / "mid.yaml",
             "include: base.yaml\nscheme: multinomial\n");
-  WriteFile(tmp.path() / "configs" / "run.yaml",
+  WriteText(tmp.path() / "configs" / "run.yaml",
             "include: mid.yaml\nname: run\ninner:\n  sizes: [7]\n");
   TestOptions o;
   ConfigSchema schema(&o, BindTest);
@@ -229,11 +227,11 @@ TEST(ConfigSchema, IncludeThenOverrideMergesMapsAndReplacesLists) {
 
 TEST(ConfigSchema, IncludeErrorsNameTheIncludingFileAndLine) {
   rsslam::testing::TempDir tmp;
-  WriteFile(tmp.path() / "a.yaml", "seed: 1\ninclude: b.yaml\n");
-  WriteFile(tmp.path() / "b.yaml", "include: a.yaml\n");
-  WriteFile(tmp.path() / "c.yaml", "\ninclude: missing.yaml\n");
-  WriteFile(tmp.path() / "d.yaml", "include: e.yaml\n");
-  WriteFile(tmp.path() / "e.yaml", "seed: 1\ninner:\n  bad_key: 1\n");
+  WriteText(tmp.path() / "a.yaml", "seed: 1\ninclude: b.yaml\n");
+  WriteText(tmp.path() / "b.yaml", "include: a.yaml\n");
+  WriteText(tmp.path() / "c.yaml", "\ninclude: missing.yaml\n");
+  WriteText(tmp.path() / "d.yaml", "include: e.yaml\n");
+  WriteText(tmp.path() / "e.yaml", "seed: 1\ninner:\n  bad_key: 1\n");
   TestOptions o;
   ConfigSchema schema(&o, BindTest);
   try {
@@ -378,10 +376,10 @@ TEST(ExperimentConfig, BadProposalLikeNamesFailBeforeAnyWork) {
 
 TEST(ExperimentConfig, LoadsAFileWithInclude) {
   rsslam::testing::TempDir tmp;
-  WriteFile(tmp.path() / "kitti.yaml",
+  WriteText(tmp.path() / "kitti.yaml",
             "dataset:\n  kind: kitti\n  path: /data/kitti\n  sequence: \"01\"\n"
             "seeds: {filter: 4}\n");
-  WriteFile(tmp.path() / "run.yaml", "include: kitti.yaml\ndataset:\n  sequence: \"06\"\n");
+  WriteText(tmp.path() / "run.yaml", "include: kitti.yaml\ndataset:\n  sequence: \"06\"\n");
   const ExperimentConfig c = LoadExperimentConfig((tmp.path() / "run.yaml").string());
   EXPECT_EQ(c.dataset.reader.path, "/data/kitti");
   EXPECT_EQ(c.dataset.reader.sequence, "06");

@@ -18,12 +18,9 @@
 namespace rsslam {
 namespace {
 
-namespace fs = std::filesystem;
+using ::rsslam::testing::WriteText;
 
-void WriteText(const fs::path& path, const std::string& text) {
-  fs::create_directories(path.parent_path());
-  std::ofstream(path) << text;
-}
+namespace fs = std::filesystem;
 
 void WritePng(const fs::path& path, int width, int height, int type = CV_8UC1) {
   fs::create_directories(path.parent_path());

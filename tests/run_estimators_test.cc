@@ -21,9 +21,8 @@ namespace fs = std::filesystem;
 using ::rsslam::testing::Lines;
 using ::rsslam::testing::ReadText;
 using ::rsslam::testing::TempDir;
+using ::rsslam::testing::WriteText;
 using ::testing::HasSubstr;
-
-void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 // experiments/worlds/uav_field.yaml, 6 s of it, with or without its IMU.
 std::string UavWorld(bool imu) {
@@ -51,9 +50,9 @@ std::string RoomWorld() {
 class RunEstimatorsTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    WriteFile(tmp_.path() / "uav.yaml", UavWorld(true));
-    WriteFile(tmp_.path() / "uav_no_imu.yaml", UavWorld(false));
-    WriteFile(tmp_.path() / "room.yaml", RoomWorld());
+    WriteText(tmp_.path() / "uav.yaml", UavWorld(true));
+    WriteText(tmp_.path() / "uav_no_imu.yaml", UavWorld(false));
+    WriteText(tmp_.path() / "room.yaml", RoomWorld());
   }
 
   // The EKF of experiments/configs/ekf_uav.yaml on the short flight.

@@ -29,8 +29,7 @@ namespace fs = std::filesystem;
 using ::rsslam::testing::Lines;
 using ::rsslam::testing::ReadText;
 using ::rsslam::testing::TempDir;
-
-void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+using ::rsslam::testing::WriteText;
 
 std::string World(const std::string& trajectory) {
   return "camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480, rate: 10}\n"
@@ -62,7 +61,7 @@ class DegenerateRun : public ::testing::Test {
  protected:
   RunResult Run(const std::string& trajectory, const std::string& sensor,
                 const std::string& proposal, double outliers = 0.0) {
-    WriteFile(tmp_.path() / "world.yaml", World(trajectory));
+    WriteText(tmp_.path() / "world.yaml", World(trajectory));
     const std::string config =
         "dataset: {kind: sim, path: " + (tmp_.path() / "world.yaml").string() + ", sensor: " +
         sensor + ", sim: {render: false, features: {layout: room_walls, num_points: 3000, "
@@ -154,7 +153,7 @@ TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {
 // model extrapolated over it.
 TEST(BlackFrames, TrackingIsLostAndReinitialisedAndTheRunFinishes) {
   TempDir tmp;
-  WriteFile(tmp.path() / "world.yaml",
+  WriteText(tmp.path() / "world.yaml",
             World("profile: smooth, duration: 3, speed: 1.0, start: [0, 0, 1.5]") +
                 "blackout: {start: 1.0, duration: 0.5}\n");
   const std::string config =
@@ -215,19 +214,19 @@ TEST(BlackFrames, TrackingIsLostAndReinitialisedAndTheRunFinishes) {
 // again to completion.
 TEST(KilledRun, LeavesAReadablePrefixAndASweepRestartCompletesIt) {
   TempDir tmp;
-  WriteFile(tmp.path() / "world.yaml", World("profile: smooth, duration: 5, speed: 1.0, start: [0, 0, 1.5]"));
-  WriteFile(tmp.path() / "base.yaml",
+  WriteText(tmp.path() / "world.yaml", World("profile: smooth, duration: 5, speed: 1.0, start: [0, 0, 1.5]"));
+  WriteText(tmp.path() / "base.yaml",
             "dataset: {kind: sim, path: " + (tmp.path() / "world.yaml").string() +
                 ", sim: {render: false, features: {layout: room_walls}}}\n"
                 "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 150}}\n"
                 "output: {progress: false}\n");
-  WriteFile(tmp.path() / "sweep.yaml", "base: base.yaml\ngrid:\n  seeds.filter: [1]\n");
+  WriteText(tmp.path() / "sweep.yaml", "base: base.yaml\ngrid:\n  seeds.filter: [1]\n");
   const Sweep sweep = LoadSweep((tmp.path() / "sweep.yaml").string());
   ASSERT_EQ(sweep.runs.size(), 1u);
   const fs::path out = tmp.path() / "out";
   const fs::path run_dir = out / sweep.runs[0].name;
   fs::create_directories(run_dir);
-  WriteFile(run_dir / "config.yaml", sweep.runs[0].config_yaml);
+  WriteText(run_dir / "config.yaml", sweep.runs[0].config_yaml);
 
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);

@@ -26,9 +26,8 @@ namespace fs = std::filesystem;
 using ::rsslam::testing::Lines;
 using ::rsslam::testing::ReadText;
 using ::rsslam::testing::TempDir;
+using ::rsslam::testing::WriteText;
 using ::testing::HasSubstr;
-
-void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 // A street canyon driven erratically, 10 Hz, KITTI-like stereo.
 std::string StreetWorld(int frames) {
@@ -46,7 +45,7 @@ std::string StreetWorld(int frames) {
 
 class RunnerTest : public ::testing::Test {
  protected:
-  void SetUp() override { WriteFile(tmp_.path() / "street.yaml", StreetWorld(40)); }
+  void SetUp() override { WriteText(tmp_.path() / "street.yaml", StreetWorld(40)); }
 
   // Feature-level stereo run, quick.
   std::string FeatureConfig(int threads) const {
@@ -133,7 +132,7 @@ TEST_F(RunnerTest, SameSeedGivesByteIdenticalOutputsWhateverTheThreads) {
 }
 
 TEST_F(RunnerTest, RenderedStereoThroughTheFrontend) {
-  WriteFile(tmp_.path() / "street20.yaml", StreetWorld(20));
+  WriteText(tmp_.path() / "street20.yaml", StreetWorld(20));
   const std::string config =
       "dataset: {kind: sim, path: " + (tmp_.path() / "street20.yaml").string() +
       ", sensor: stereo}\n"
@@ -160,7 +159,7 @@ TEST_F(RunnerTest, RenderedStereoThroughTheFrontend) {
 // dataset.sim.duration flies the world's trajectory for longer or shorter;
 // timings.csv carries the resident memory of every frame.
 TEST_F(RunnerTest, SimDurationReplacesTheWorldsAndMemoryIsLoggedPerFrame) {
-  WriteFile(tmp_.path() / "street_all.yaml", StreetWorld(0));  // 10 s at 10 Hz
+  WriteText(tmp_.path() / "street_all.yaml", StreetWorld(0));  // 10 s at 10 Hz
   std::string config = FeatureConfig(1);
   config.replace(config.find("street.yaml"), 11, "street_all.yaml");
   config.replace(config.find("sim: {render: false,"), 20, "sim: {render: false, duration: 2,");
@@ -267,7 +266,7 @@ TEST(RunCli, BadConfigsFailBeforeAnyWorkNamingTheKey) {
   for (const Case& c : cases) {
     const fs::path config = tmp.path() / ("bad" + std::to_string(i) + ".yaml");
     const fs::path out = tmp.path() / ("out" + std::to_string(i++));
-    WriteFile(config, c.config);
+    WriteText(config, c.config);
     std::string output;
     EXPECT_EQ(RunCli("run " + config.string() + " --out " + out.string(), &output), 2) << output;
     EXPECT_THAT(output, HasSubstr(c.expect)) << c.config;
@@ -284,8 +283,8 @@ TEST(RunCli, BadConfigsFailBeforeAnyWorkNamingTheKey) {
 
 TEST(RunCli, SetOverridesAnOptionByPath) {
   TempDir tmp;
-  WriteFile(tmp.path() / "street.yaml", StreetWorld(8));
-  WriteFile(tmp.path() / "run.yaml",
+  WriteText(tmp.path() / "street.yaml", StreetWorld(8));
+  WriteText(tmp.path() / "run.yaml",
             "dataset: {kind: sim, path: " + (tmp.path() / "street.yaml").string() +
                 ", sim: {render: false}}\noutput: {progress: false}\n");
   std::string output;
@@ -307,8 +306,8 @@ TEST(RunCli, SetOverridesAnOptionByPath) {
 
 TEST(RunCli, InterruptLeavesAValidPrefixAndSaysSo) {
   TempDir tmp;
-  WriteFile(tmp.path() / "street.yaml", StreetWorld(0));  // the whole 10 s, 100 frames
-  WriteFile(tmp.path() / "run.yaml",
+  WriteText(tmp.path() / "street.yaml", StreetWorld(0));  // the whole 10 s, 100 frames
+  WriteText(tmp.path() / "run.yaml",
             "dataset: {kind: sim, path: " + (tmp.path() / "street.yaml").string() +
                 ", sim: {render: false}}\n"
                 "estimator: {fastslam: {num_particles: 400}}\noutput: {progress: false}\n");

@@ -34,12 +34,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::rsslam::testing::Lines;
 using ::rsslam::testing::ReadText;
+using ::rsslam::testing::WriteText;
 using ::testing::HasSubstr;
-
-void WriteFile(const fs::path& path, const std::string& text) {
-  fs::create_directories(path.parent_path());
-  std::ofstream(path) << text;
-}
 
 struct Output {
   int status = -1;
@@ -105,15 +101,15 @@ echo "$job"
 class SlurmSweepTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    WriteFile(Path("base.yaml"),
+    WriteText(Path("base.yaml"),
               "dataset:\n  kind: sim\n  path: " + std::string(RSSLAM_SOURCE_DIR) +
                   "/experiments/worlds/street_erratic.yaml\nseeds:\n  noise: 5\n");
-    WriteFile(Path("run.sh"), kFakeRun);
-    WriteFile(Path("bin/sbatch"), kFakeSbatch);
-    WriteFile(Path("bin/squeue"), "#!/bin/sh\nexit 0\n");  // every task has left the queue
+    WriteText(Path("run.sh"), kFakeRun);
+    WriteText(Path("bin/sbatch"), kFakeSbatch);
+    WriteText(Path("bin/squeue"), "#!/bin/sh\nexit 0\n");  // every task has left the queue
     fs::permissions(Path("bin/sbatch"), fs::perms::owner_all);
     fs::permissions(Path("bin/squeue"), fs::perms::owner_all);
-    WriteFile(Path("sweep.yaml"),
+    WriteText(Path("sweep.yaml"),
               "base: base.yaml\n"
               "config:\n  output: {map_ply: false}\n"
               "grid:\n"
@@ -176,9 +172,9 @@ TEST_F(SlurmSweepTest, JobScriptRunsTheRunOfItsArrayTask) {
   std::string list;
   for (const std::string& name : names) {
     list += name + "\n";
-    WriteFile(tmp_.path() / "out" / name / "config.yaml", "seeds:\n  filter: 7\n");
+    WriteText(tmp_.path() / "out" / name / "config.yaml", "seeds:\n  filter: 7\n");
   }
-  WriteFile(Path("out/slurm/array-1.runs"), list);
+  WriteText(Path("out/slurm/array-1.runs"), list);
   fs::create_directories(Path("out/slurm/logs"));
   const std::string script = SlurmJobScript(o, Path("out/slurm/array-1.runs"), 3, o.command);
   for (const char* line :
@@ -187,7 +183,7 @@ TEST_F(SlurmSweepTest, JobScriptRunsTheRunOfItsArrayTask) {
         "#SBATCH --job-name=rsslam-sweep"})
     EXPECT_THAT(script, HasSubstr(std::string(line) + "\n"));
   EXPECT_THAT(script, HasSubstr("#SBATCH --output=" + Path("out") + "/slurm/logs/%A_%a.log\n"));
-  WriteFile(Path("out/slurm/array-1.sh"), script);
+  WriteText(Path("out/slurm/array-1.sh"), script);
 
   const Output r = Shell("SLURM_ARRAY_JOB_ID=9 SLURM_ARRAY_TASK_ID=1 SLURM_JOB_ID=12 bash " +
                          Path("out/slurm/array-1.sh"));
@@ -234,12 +230,12 @@ TEST_F(SlurmSweepTest, StatusFromOutputs) {
 
   const auto folder = [&](size_t i) { return tmp_.path() / "out" / sweep.runs[i].name; };
   const auto manifest = [&](size_t i, const std::string& json) {
-    WriteFile(folder(i) / "config.yaml", sweep.runs[i].config_yaml);
-    WriteFile(folder(i) / "manifest.json", json);
+    WriteText(folder(i) / "config.yaml", sweep.runs[i].config_yaml);
+    WriteText(folder(i) / "manifest.json", json);
   };
   manifest(0, R"({"status": "finished"})");
   manifest(1, R"({"status": "finished"})");
-  WriteFile(folder(1) / "config.yaml", "seeds: {filter: 99}\n");  // finished with an old config
+  WriteText(folder(1) / "config.yaml", "seeds: {filter: 99}\n");  // finished with an old config
   manifest(2, R"({"status": "interrupted"})");
   // Alive: this test process; gone: a child that has been reaped.
   const pid_t child = fork();
@@ -279,11 +275,11 @@ TEST_F(SlurmSweepTest, StatusFromOutputs) {
   EXPECT_THAT(rows[5], HasSubstr(",failed,"));
 
   // Launched by the local backend, no manifest yet: its record of the child decides.
-  WriteFile(folder(5) / "run.log", "");
-  WriteFile(folder(5) / "local_task.txt",
+  WriteText(folder(5) / "run.log", "");
+  WriteText(folder(5) / "local_task.txt",
             "pid=" + std::to_string(getpid()) + "\nhost=" + Host() + "\n");
   EXPECT_EQ(SweepStatusFromOutputs(index, Path("out")).runs[5].state, SweepRunState::kRunning);
-  WriteFile(folder(5) / "local_task.txt",
+  WriteText(folder(5) / "local_task.txt",
             "pid=" + std::to_string(child) + "\nhost=" + Host() + "\n");
   EXPECT_EQ(SweepStatusFromOutputs(index, Path("out")).runs[5].state, SweepRunState::kFailed);
 
@@ -297,15 +293,15 @@ TEST_F(SlurmSweepTest, QueueStatesOverrideTheOutputs) {
   WriteSweepIndex(sweep, Path("out"));
   std::string list;
   for (const SweepRun& run : sweep.runs) list += run.name + "\n";
-  WriteFile(Path("out/slurm/array-1.runs"), list);
-  WriteFile(Path("out/slurm/jobs.tsv"), "1\t40\n");
+  WriteText(Path("out/slurm/array-1.runs"), list);
+  WriteText(Path("out/slurm/jobs.tsv"), "1\t40\n");
   const auto folder = [&](size_t i) { return tmp_.path() / "out" / sweep.runs[i].name; };
-  for (size_t i = 0; i < 6; ++i) WriteFile(folder(i) / "config.yaml", sweep.runs[i].config_yaml);
+  for (size_t i = 0; i < 6; ++i) WriteText(folder(i) / "config.yaml", sweep.runs[i].config_yaml);
   const auto started = [&](size_t i, const std::string& manifest, const std::string& exit) {
-    WriteFile(folder(i) / "slurm_task.txt", "task=40_" + std::to_string(i) + "\nhost=node3\nlog=" +
+    WriteText(folder(i) / "slurm_task.txt", "task=40_" + std::to_string(i) + "\nhost=node3\nlog=" +
                                                 Path("out/slurm/logs/40_" + std::to_string(i)) +
                                                 ".log\n" + exit);
-    if (!manifest.empty()) WriteFile(folder(i) / "manifest.json", manifest);
+    if (!manifest.empty()) WriteText(folder(i) / "manifest.json", manifest);
   };
   started(0, R"({"status": "finished"})", "exit=0\n");
   started(1, R"({"status": "running", "host": "node3", "pid": 1})", "");  // node3: not here
@@ -347,8 +343,8 @@ TEST_F(SlurmSweepTest, QueueStatesOverrideTheOutputs) {
 // then the local backend's.
 TEST_F(SlurmSweepTest, ResubmissionSendsOnlyIncompleteRunsAndKeepsLogs) {
   const Sweep sweep = LoadSweep(Path("sweep.yaml"));
-  WriteFile(Path("faults/kill-kind=fastslam__filter=2"), "");
-  WriteFile(Path("faults/fail-kind=ekf_1point__filter=3"), "");
+  WriteText(Path("faults/kill-kind=fastslam__filter=2"), "");
+  WriteText(Path("faults/fail-kind=ekf_1point__filter=3"), "");
   const SlurmSubmitResult first = SubmitSweepToSlurm(sweep, Options("out"));
   ASSERT_EQ(first.submissions.size(), 1u);
   EXPECT_EQ(first.submitted, 6u);
@@ -407,7 +403,7 @@ TEST_F(SlurmSweepTest, CommandLine) {
   const std::string cli = std::string(RSSLAM_CLI) + " sweep ";
   const std::string run =
       "/bin/sh " + Path("run.sh") + " \"$1\" \"$2\" \"$(basename \"$2\")\" " + Path("faults");
-  WriteFile(Path("faults/fail-kind=ekf_1point__filter=1"), "");
+  WriteText(Path("faults/fail-kind=ekf_1point__filter=1"), "");
   Output r = Shell(env + cli + Path("sweep.yaml") + " --out " + Path("out") +
                        " --backend slurm --cpus 2 --time 10:00 --run-command '" + run + "'",
                    /*merge=*/false);
@@ -548,8 +544,8 @@ TEST(RealSlurm, SweepMatchesTheLocalBackendAndResumesAfterKilledTasks) {
   const std::string cli = std::string(RSSLAM_CLI) + " sweep ";
 
   // Six runs: two proposals x three filter seeds, each also run locally.
-  WriteFile(path("base.yaml"), SimBase(30, 10));
-  WriteFile(path("sweep.yaml"),
+  WriteText(path("base.yaml"), SimBase(30, 10));
+  WriteText(path("sweep.yaml"),
             "base: base.yaml\n"
             "grid:\n"
             "  estimator.fastslam.num_particles: [10, 20]\n"
@@ -593,8 +589,8 @@ TEST(RealSlurm, SweepMatchesTheLocalBackendAndResumesAfterKilledTasks) {
 
   // Three longer runs, two at a time: task 0 is killed outright, task 1 is
   // cancelled the ordinary way (scancel: SIGTERM), task 2 runs to the end.
-  WriteFile(path("slow.yaml"), "base: slow_base.yaml\ngrid:\n  seeds.filter: [4, 5, 6]\n");
-  WriteFile(path("slow_base.yaml"), SimBase(0, 30));
+  WriteText(path("slow.yaml"), "base: slow_base.yaml\ngrid:\n  seeds.filter: [4, 5, 6]\n");
+  WriteText(path("slow_base.yaml"), SimBase(0, 30));
   const Sweep slow = LoadSweep(path("slow.yaml"));
   r = Shell(cli + path("slow.yaml") + " --out " + path("slow") + " --backend slurm --cpus 1",
             /*merge=*/false);

@@ -22,8 +22,7 @@ using ::testing::HasSubstr;
 
 using ::rsslam::testing::Lines;
 using ::rsslam::testing::ReadText;
-
-void WriteFile(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+using ::rsslam::testing::WriteText;
 
 // $1 config, $2 run folder, $3 run name, $4 calls log, $5 folder of active runs.
 // Fails (exit 3, manifest "failed") for kind=ekf_1point with filter seed 2;
@@ -47,9 +46,9 @@ printf '{"status": "finished"}\n' > "$out/manifest.json"
 class SweepTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    WriteFile(tmp_.path() / "base.yaml", "dataset:\n  kind: sim\nseeds:\n  noise: 5\n");
-    WriteFile(tmp_.path() / "run.sh", kFakeRun);
-    WriteFile(tmp_.path() / "sweep.yaml",
+    WriteText(tmp_.path() / "base.yaml", "dataset:\n  kind: sim\nseeds:\n  noise: 5\n");
+    WriteText(tmp_.path() / "run.sh", kFakeRun);
+    WriteText(tmp_.path() / "sweep.yaml",
               "base: base.yaml\n"
               "config:\n  output: {map_ply: false}\n"
               "grid:\n"
@@ -94,7 +93,7 @@ TEST_F(SweepTest, ExpandsTheGridInFileOrderLastAxisFastest) {
 }
 
 TEST_F(SweepTest, AmbiguousAxisNamesUseMoreOfThePath) {
-  WriteFile(tmp_.path() / "names.yaml",
+  WriteText(tmp_.path() / "names.yaml",
             "base: base.yaml\ngrid:\n  dataset.kind: [sim]\n  estimator.kind: [fastslam]\n"
             "  dataset.tum.camera: [fr1]\n  dataset.tum.custom_camera.width: [640]\n");
   const Sweep sweep = LoadSweep(Path("names.yaml"));
@@ -120,7 +119,7 @@ TEST_F(SweepTest, UnknownPathsAndBadValuesFailBeforeAnyRun) {
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.grid);
-    WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n" + c.grid);
+    WriteText(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n" + c.grid);
     try {
       LoadSweep(Path("bad.yaml"));
       ADD_FAILURE() << "no error";
@@ -130,10 +129,10 @@ TEST_F(SweepTest, UnknownPathsAndBadValuesFailBeforeAnyRun) {
       for (const std::string& word : c.words) EXPECT_THAT(e.detail(), HasSubstr(word));
     }
   }
-  WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngird:\n  seeds.filter: [1]\n");
+  WriteText(tmp_.path() / "bad.yaml", "base: base.yaml\ngird:\n  seeds.filter: [1]\n");
   EXPECT_THROW(LoadSweep(Path("bad.yaml")), InputError);
   // An invalid combination (a KITTI run without its path) is caught too.
-  WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  dataset.kind: [sim, kitti]\n");
+  WriteText(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  dataset.kind: [sim, kitti]\n");
   try {
     LoadSweep(Path("bad.yaml"));
     ADD_FAILURE() << "no error";
@@ -203,15 +202,15 @@ TEST_F(SweepTest, RestartSkipsFinishedRunsAndRetriesFailedOnes) {
   EXPECT_EQ(ReadText(tmp_.path() / "out" / "summary.csv"), first);
 
   // A changed base config makes the old results stale: everything reruns.
-  WriteFile(tmp_.path() / "base.yaml", "dataset:\n  kind: sim\nseeds:\n  noise: 6\n");
+  WriteText(tmp_.path() / "base.yaml", "dataset:\n  kind: sim\nseeds:\n  noise: 6\n");
   const SweepResult changed = RunSweep(LoadSweep(Path("sweep.yaml")), Options("out", 2));
   EXPECT_EQ(changed.skipped, 0u);
   EXPECT_EQ(changed.launched, 6u);
 }
 
 TEST_F(SweepTest, AKilledOrSilentRunIsFailedNotFinished) {
-  WriteFile(tmp_.path() / "crash.sh", "#!/bin/sh\nkill -9 $$\n");
-  WriteFile(tmp_.path() / "one.yaml", "base: base.yaml\ngrid:\n  seeds.filter: [1]\n");
+  WriteText(tmp_.path() / "crash.sh", "#!/bin/sh\nkill -9 $$\n");
+  WriteText(tmp_.path() / "one.yaml", "base: base.yaml\ngrid:\n  seeds.filter: [1]\n");
   SweepOptions o;
   o.out_dir = Path("crash");
   o.command = {"/bin/sh", Path("crash.sh")};
@@ -238,7 +237,7 @@ TEST_F(SweepTest, CommandLine) {
   EXPECT_THAT(output, HasSubstr("kind=fastslam__filter=1  estimator.kind=fastslam  seeds.filter=1"));
   EXPECT_FALSE(fs::exists(tmp_.path() / "cli"));
 
-  WriteFile(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  estimator.propsal: [a]\n");
+  WriteText(tmp_.path() / "bad.yaml", "base: base.yaml\ngrid:\n  estimator.propsal: [a]\n");
   EXPECT_EQ(run(Path("bad.yaml") + " --out " + Path("cli"), &output), 2);
   EXPECT_THAT(output, HasSubstr("bad.yaml:3"));
   EXPECT_THAT(output, HasSubstr("valid keys: kind, proposal"));

@@ -33,6 +33,12 @@ inline std::string ReadText(const std::filesystem::path& path) {
   return text.str();
 }
 
+// Writes `text` to `path`, making its folders first.
+inline void WriteText(const std::filesystem::path& path, const std::string& text) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  std::ofstream(path, std::ios::binary) << text;
+}
+
 // The lines of `text`, without their newlines.
 inline std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;
