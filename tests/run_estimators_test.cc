@@ -179,6 +179,10 @@ TEST_F(RunEstimatorsTest, RgbdGraphRunsOnRenderedImagesAndWritesTheVoxelMap) {
   ASSERT_NE(metrics.FindPath("ate_se3.rmse"), nullptr);
   EXPECT_LT(metrics.FindPath("ate_se3.rmse")->AsNumber(), 0.02);
   EXPECT_THAT(Lines(ReadText(out / "steps.csv"))[0], HasSubstr(",node,failure,"));
+  // Its own frontend's feature count, not the (empty) measurements'.
+  const auto rows = Lines(ReadText(out / "steps.csv"));
+  const std::string second = rows[2].substr(rows[2].find(',', rows[2].find(',') + 1) + 1);
+  EXPECT_GT(std::stoi(second.substr(0, second.find(','))), 50) << rows[2];
   EXPECT_THAT(Lines(ReadText(out / "timings.csv"))[0], HasSubstr("pose_graph_ms"));
   const Json manifest = ReadJsonFile((out / "manifest.json").string());
   EXPECT_EQ(manifest.Find("estimator")->AsString(), "rgbd_graph");

@@ -236,6 +236,7 @@ class RgbdGraphEstimator : public RunEstimator {
     out.T_w_c = s.T_w_c;
     out.failed = s.failed;
     out.skipped = s.skipped;
+    out.features = s.features;
     out.ms = s.ms.total;
     CsvRow& r = out.columns;
     r.Add("node", s.node)

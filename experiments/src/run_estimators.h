@@ -24,6 +24,9 @@ struct EstimatorStep {
   SE3 T_w_c;
   bool failed = false;
   bool skipped = false;
+  // Features the estimator's own frontend found (rgbd_graph); -1: those of
+  // the source's measurements.
+  long features = -1;
   double ms = 0;  // the estimator's wall time
   CsvRow columns;
   CsvRow timings;

@@ -154,7 +154,6 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
     const SourceFrame f = source->Next();
     CsvRow row;
     row.Add("frame", static_cast<unsigned long>(f.index)).Add("timestamp", f.timestamp);
-    row.Add("features", static_cast<unsigned long>(f.measurements.features.size()));
     // A gated frame is not given to the estimator (the next one is matched
     // against the last processed frame, frontend.h) and gets no row.
     if (f.measurements.skipped && initialised) {
@@ -173,6 +172,9 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
       continue;
     }
     failed += step.failed ? 1 : 0;
+    row.Add("features", static_cast<unsigned long>(step.features >= 0
+                                                       ? step.features
+                                                       : f.measurements.features.size()));
     row.Add("failed", step.failed);
     row.Append(step.columns);
     AddPoseColumns(step.T_w_c, &row);

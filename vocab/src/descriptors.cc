@@ -74,7 +74,7 @@ int NearestBinaryGeneric(const uint64_t* rows, int n, const uint64_t* q, uint32_
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
 #define RSSLAM_HAVE_POPCNT_DISPATCH 1
 // The same loop compiled for the popcnt instruction, used only where the CPU
-// reports it (no -march=native: the binary stays portable).
+// reports it (no host-specific -march flag: the binary stays portable).
 __attribute__((target("popcnt"))) int NearestBinaryPopcnt(const uint64_t* rows, int n,
                                                           const uint64_t* q, uint32_t* best_d) {
   int best = 0;
