@@ -21,16 +21,6 @@
 namespace rsslam::app {
 namespace {
 
-std::filesystem::path SharedData() {
-  const char* env = std::getenv("RSSLAM_SHARED_DATA");
-  const std::filesystem::path p = env && *env ? env : "../shared/data";
-  if (!std::filesystem::is_directory(p))
-    throw InputError(p.string(), 0,
-                     "shared data folder not found (set RSSLAM_SHARED_DATA to the folder holding "
-                     "kitti_odometry/ and tum_rgbd/)");
-  return p;
-}
-
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -46,7 +36,7 @@ struct Case {
 };
 
 std::vector<std::string> Run(bool quick) {
-  const auto root = SharedData();
+  const auto root = BenchSharedData("kitti_odometry/ and tum_rgbd/");
   std::vector<Case> cases;
   for (const std::string seq : {"01", "06"}) {
     Case c;

@@ -58,16 +58,6 @@ double Median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-std::filesystem::path SharedData() {
-  const char* env = std::getenv("RSSLAM_SHARED_DATA");
-  const std::filesystem::path p = env && *env ? env : "../shared/data";
-  if (!std::filesystem::is_directory(p))
-    throw InputError(p.string(), 0,
-                     "shared data folder not found (set RSSLAM_SHARED_DATA to the folder holding "
-                     "tum_rgbd/)");
-  return p;
-}
-
 std::vector<SE3> Poses(const Trajectory& t) {
   std::vector<SE3> out;
   for (const auto& p : t) out.push_back(p.T_w_c);
@@ -165,7 +155,7 @@ Method RunOpenCv(const std::string& type, const DatasetCalibration& calibration,
 #endif
 
 std::vector<std::string> RunTum(bool quick) {
-  const auto root = SharedData() / "tum_rgbd/rgbd_dataset_freiburg1_desk_head9";
+  const auto root = BenchSharedData("tum_rgbd/") / "tum_rgbd/rgbd_dataset_freiburg1_desk_head9";
   DatasetOptions o;
   o.kind = DatasetKind::kTumRgbd;
   o.path = root.string();

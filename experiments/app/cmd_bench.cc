@@ -1,6 +1,7 @@
 // `rsslam bench [NAME] [--quick] [--json FILE]`: lists the registered
 // benchmarks (no NAME) or runs one, which prints its table; --json writes its
 // rows as a JSON list.
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 
@@ -49,4 +50,14 @@ const bool kRegistered = RegisterCommand(
      }});
 
 }  // namespace
+std::filesystem::path BenchSharedData(const std::string& holding) {
+  const char* env = std::getenv("RSSLAM_SHARED_DATA");
+  const std::filesystem::path p = env && *env ? env : "../shared/data";
+  if (!std::filesystem::is_directory(p))
+    throw InputError(p.string(), 0,
+                     "shared data folder not found (set RSSLAM_SHARED_DATA to the folder holding " +
+                         holding + ")");
+  return p;
+}
+
 }  // namespace rsslam::app

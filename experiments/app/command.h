@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -29,5 +30,10 @@ struct Benchmark {
 };
 std::vector<Benchmark>& Benchmarks();
 bool RegisterBenchmark(Benchmark benchmark);
+
+// The real-data folder of the benchmarks: $RSSLAM_SHARED_DATA, else
+// ../shared/data. Throws InputError when it is not there, saying it must hold
+// `holding` (e.g. "tum_rgbd/").
+std::filesystem::path BenchSharedData(const std::string& holding);
 
 }  // namespace rsslam::app
