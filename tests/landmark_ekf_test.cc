@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <iostream>
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
@@ -143,6 +144,86 @@ TEST(LandmarkEkf, XyzFromCameraPointRotatesCovarianceIntoTheWorld) {
   EXPECT_LT((l.x - T * Eigen::Vector3d(0.1, 0.2, 4.0)).norm(), 1e-12);
   // The covariance in camera coordinates is the one handed in.
   EXPECT_LT((T.rotation().transpose() * l.P * T.rotation() - cov).norm(), 1e-12);
+}
+
+TEST(InverseDepthFromPoint, IsTheSamePointAndConvertsBackToTheSameCovariance) {
+  Vector6d xi;
+  xi << 1, 2, 3, 0.3, -0.5, 0.8;
+  const SE3 T = SE3::Exp(xi);
+  const Eigen::Vector3d p_c(1.5, -0.7, 9.0);
+  Eigen::Matrix3d cov;
+  cov << 0.01, 0.002, 0.003, 0.002, 0.02, 0.001, 0.003, 0.001, 0.9;
+  Landmark l = MakeInverseDepthLandmarkFromPoint(T, p_c, cov);
+  EXPECT_EQ(l.kind, LandmarkKind::kInverseDepth);
+  EXPECT_LT((l.anchor_w - T.translation()).norm(), 1e-12);
+  EXPECT_NEAR(l.x[2], 1.0 / p_c.norm(), 1e-12);
+  EXPECT_LT((l.PointWorld() - T * p_c).norm(), 1e-9);
+  EXPECT_TRUE(IsSymmetricPositiveDefinite(l.P));
+  // P = J cov J^T with J the numerical derivative of (theta, phi, rho) in p_c.
+  auto params = [&](const Eigen::Vector3d& p) {
+    const Landmark m = MakeInverseDepthLandmarkFromPoint(T, p, cov);
+    return Eigen::Vector3d(m.x);
+  };
+  Eigen::Matrix3d J;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d h = 1e-6 * Eigen::Vector3d::Unit(k);
+    J.col(k) = (params(p_c + h) - params(p_c - h)) / 2e-6;
+  }
+  EXPECT_LT((l.P - J * cov * J.transpose()).norm(), 1e-7 * l.P.norm());
+  // Converting back to XYZ inverts the Jacobian: the covariance handed in.
+  ASSERT_TRUE(ConvertToXyz(&l));
+  EXPECT_LT((l.x - T * p_c).norm(), 1e-9);
+  EXPECT_LT((T.rotation().transpose() * l.P * T.rotation() - cov).norm(), 1e-9 * cov.norm());
+}
+
+// Why far stereo points start in inverse depth: at 4 px of disparity the
+// triangulated depth is far from Gaussian. Over noisy stereo measurements of
+// one point: the XYZ estimate is biased in depth by a large fraction of its
+// own predicted std, the inverse-depth one is not, and the NEES of the true
+// point is close to its 3 dof in inverse depth.
+TEST(InverseDepthFromPoint, FarStereoPointIsConsistentInInverseDepthNotInXyz) {
+  const SensorModel sensor = Stereo();
+  const StereoRig rig{sensor.camera, sensor.baseline};
+  const SE3 T;
+  const Eigen::Vector3d p_true(1.0, 0.5, 14.0);  // disparity 3.9 px
+  const Eigen::Vector3d z_true = rig.Project(p_true);
+  const double sigma = 1.0;
+  CounterRng rng(5, 0, 0, RngStream::kProposal);
+  double nees_id = 0, bias_xyz = 0, bias_id = 0;
+  int n = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const Eigen::Vector3d z = z_true + sigma * rng.NormalVector<3>();
+    if (!(z.x() - z.y() > 0.5)) continue;
+    Eigen::Matrix3d J;
+    const Eigen::Vector3d p = rig.Triangulate(z, &J);
+    const Eigen::Matrix3d cov = J * sensor.Noise(z, sigma) * J.transpose();
+    const Landmark xyz = MakeXyzLandmark(T, p, cov);
+    const Landmark id = MakeInverseDepthLandmarkFromPoint(T, p, cov);
+    const Landmark truth = MakeInverseDepthLandmarkFromPoint(T, p_true, cov);
+    const Eigen::Vector3d e_id = id.x - truth.x;
+    nees_id += e_id.dot(id.P.ldlt().solve(e_id));
+    // Depth error in units of the estimate's own std (z in XYZ, rho in inverse depth).
+    bias_xyz += (xyz.x.z() - p_true.z()) / std::sqrt(xyz.P(2, 2));
+    bias_id += e_id[2] / std::sqrt(id.P(2, 2));
+    ++n;
+  }
+  nees_id /= n;
+  bias_xyz /= n;
+  bias_id /= n;
+  std::cout << "[landmark numbers] far stereo point, " << n << " draws: mean NEES in inverse depth "
+            << nees_id << " (3 when consistent); mean depth error / predicted std: XYZ " << bias_xyz
+            << ", inverse depth " << bias_id << "\n";
+  EXPECT_NEAR(nees_id, 3.0, 0.3);
+  EXPECT_LT(std::abs(bias_id), 0.1);
+  EXPECT_GT(std::abs(bias_xyz), 3 * std::abs(bias_id));
+  // The linearity index picks inverse depth here and XYZ for a point at 0.8 m
+  // (disparity 68 px: 2% relative depth std).
+  Eigen::Matrix3d J;
+  rig.Triangulate(z_true, &J);
+  EXPECT_GT(LinearityIndexOfPoint(p_true, J * sensor.Noise(z_true, sigma) * J.transpose()), 0.1);
+  const Eigen::Vector3d near(0.1, 0.05, 0.8), z_near = rig.Project(near);
+  rig.Triangulate(z_near, &J);
+  EXPECT_LT(LinearityIndexOfPoint(near, J * sensor.Noise(z_near, sigma) * J.transpose()), 0.1);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "rsslam/core/proposal.h"
 #include "rsslam/core/trajectory.h"
+#include "rsslam/proposals/motion_proposals.h"
 
 namespace rsslam::testing {
 
@@ -47,5 +48,19 @@ class NoisyOdometryProposal : public Proposal {
   double sigma_t_, sigma_r_;
   SE3 T_prev_cur_;
 };
+
+// The same noisy odometry as a Gaussian motion prior, for FastSLAM 2.0
+// (FastSlam2Proposal updates it with the frame's measurements).
+inline MotionPrior NoisyOdometryPrior(Trajectory truth, double sigma_translation,
+                                      double sigma_rotation) {
+  Vector6d s;
+  s << Eigen::Vector3d::Constant(sigma_translation), Eigen::Vector3d::Constant(sigma_rotation);
+  const Matrix6d S = s.cwiseAbs2().asDiagonal();
+  return [truth = std::move(truth), S](const Particle& particle, const ProposalContext& context) {
+    const SE3& a = truth.at(static_cast<size_t>(context.previous_frame->frame_index)).T_w_c;
+    const SE3& b = truth.at(static_cast<size_t>(context.frame->frame_index)).T_w_c;
+    return GaussianPosePrior{particle.T_w_c * (a.Inverse() * b), S};
+  };
+}
 
 }  // namespace rsslam::testing

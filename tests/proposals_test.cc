@@ -289,10 +289,10 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   const ScaleRays depths =
       MakeScaleRays(f1, f2, ids, T_1_2.rotation(), T_1_2.translation().normalized(), all);
-  ASSERT_GT(depths.track_ids.size(), 10u);
+  ASSERT_GT(depths.landmark_ids.size(), 10u);
   Particle p;
   p.T_w_c = scene.truth[0].T_w_c;
-  for (int64_t id : depths.track_ids) {
+  for (int64_t id : depths.landmark_ids) {
     Landmark l;
     l.x = scene.sim->points_w()[id];
     l.P = Eigen::Matrix3d::Identity() * 1e-4;
@@ -460,6 +460,51 @@ TEST(ImuProposal, NoiseFreeImuPredictsTheTruePose) {
   proposal.Prepare(c);
   EXPECT_EQ(proposal.stats().degeneracy, "no_imu");
   EXPECT_TRUE(SameBits(proposal.Density(p).mean(0), cv));
+}
+
+// FastSLAM 2.0 updates its prior with the frame's measurements of the
+// particle's landmarks, found through the filter's landmark ids (after a loop
+// closure a track updates an old landmark, not the one of its own id).
+TEST(FastSlam2, MeasurementUpdateNarrowsThePriorAndFollowsTheLandmarkIds) {
+  const int k = 6;
+  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
+  const auto slam = WarmUp(scene, k);
+  const Particle& p = slam->particles()[0];
+  FastSlam2Proposal proposal{FastSlam2Options()};
+  ProposalContext c = ContextFor(scene, *slam, k);
+  proposal.Prepare(c);
+  int used = 0;
+  const SE3GaussianMixture q = proposal.Density(p, &used);
+  ASSERT_EQ(q.size(), 1u);
+  EXPECT_GT(used, 50);
+  const SE3 prior_mean = PredictConstantVelocity(p, c.dt);
+  const Matrix6d prior_cov = ConstantVelocityCovariance(FastSlam2Options().prior, c.dt);
+  EXPECT_LT(q.covariance(0).trace(), 0.1 * prior_cov.trace());
+  const SE3& truth = scene.truth[k].T_w_c;
+  EXPECT_LT((q.mean(0).translation() - truth.translation()).norm(),
+            (prior_mean.translation() - truth.translation()).norm());
+
+  // The same landmarks under other ids, handed in through landmark_ids.
+  Particle moved = p;
+  moved.map = LandmarkMap();
+  std::vector<int64_t> ids;
+  for (const Feature& f : scene.frames[k].features) {
+    ids.push_back(f.track_id + 1000000);
+    if (const Landmark* l = p.map.Find(f.track_id)) moved.map.Set(ids.back(), *l);
+  }
+  c.landmark_ids = &ids;
+  proposal.Prepare(c);
+  int used_moved = 0;
+  const SE3GaussianMixture q_moved = proposal.Density(moved, &used_moved);
+  EXPECT_EQ(used_moved, used);
+  EXPECT_TRUE(SameBits(q_moved.mean(0), q.mean(0)));
+  // Without them, no landmark is found: the prior.
+  c.landmark_ids = nullptr;
+  proposal.Prepare(c);
+  int used_none = -1;
+  const SE3GaussianMixture q_none = proposal.Density(moved, &used_none);
+  EXPECT_EQ(used_none, 0);
+  EXPECT_TRUE(SameBits(q_none.mean(0), prior_mean));
 }
 
 }  // namespace

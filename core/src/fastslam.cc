@@ -311,7 +311,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
           cov = J * sensor_.Noise(z, frame.pixel_sigma) * J.transpose();
         }
         if (!(p_c.z() > 0)) continue;
-        l = MakeXyzLandmark(T_w_c, p_c, cov);
+        // The parameterisation by Civera's linearity index, as for converting
+        // monocular points: far stereo points start in inverse depth.
+        l = LinearityIndexOfPoint(p_c, cov) < options_.linearity_threshold
+                ? MakeXyzLandmark(T_w_c, p_c, cov)
+                : MakeInverseDepthLandmarkFromPoint(T_w_c, p_c, cov);
       }
       l.first_frame = frame.frame_index;
       l.last_observed_frame = frame.frame_index;
@@ -409,6 +413,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     context.sensor = &sensor_;
     context.best_particle = &best_snapshot;
     context.T_w_c_mean_previous = T_w_c_mean_;
+    context.landmark_ids = &landmark_ids;
     proposal_->Prepare(context);
     const ProposalStats stats = proposal_->stats();
     summary.num_hypotheses = stats.num_hypotheses;

@@ -74,6 +74,34 @@ Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, d
   return l;
 }
 
+Landmark MakeInverseDepthLandmarkFromPoint(const SE3& T_w_c, const Eigen::Vector3d& p_c,
+                                           const Eigen::Matrix3d& cov_p_c) {
+  Landmark l;
+  l.kind = LandmarkKind::kInverseDepth;
+  l.anchor_w = T_w_c.translation();
+  const Eigen::Vector3d q = T_w_c.rotation() * p_c;  // the ray from the anchor, unnormalised
+  const Eigen::Vector2d angles = AnglesFromRay(q);
+  const double n2 = q.squaredNorm(), n = std::sqrt(n2);
+  l.x << angles[0], angles[1], 1.0 / n;
+  // d(theta, phi, rho)/dq, theta = atan2(qx, qz), phi = atan2(-qy, |(qx, qz)|), rho = 1/|q|.
+  const double r2 = q.x() * q.x() + q.z() * q.z(), r = std::sqrt(r2);
+  Eigen::Matrix3d J_q;
+  J_q << q.z() / r2, 0, -q.x() / r2,
+         q.y() * q.x() / (r * n2), -r / n2, q.y() * q.z() / (r * n2),
+         -q.transpose() / (n2 * n);
+  const Eigen::Matrix3d J = J_q * T_w_c.rotation();
+  l.P = J * cov_p_c * J.transpose();
+  l.P = 0.5 * (l.P + l.P.transpose());
+  return l;
+}
+
+double LinearityIndexOfPoint(const Eigen::Vector3d& p_c, const Eigen::Matrix3d& cov_p_c) {
+  const double d = p_c.norm();
+  if (!(d > 0)) return std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d m = p_c / d;
+  return 4.0 * std::sqrt(std::max(m.dot(cov_p_c * m), 0.0)) / d;
+}
+
 double LinearityIndex(const Landmark& l, const Eigen::Vector3d& camera_centre_w) {
   if (l.kind == LandmarkKind::kXyz) return 0.0;
   const double rho = l.x[2];

@@ -29,12 +29,12 @@ const char* ToString(ScaleSource source) {
 }
 
 ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
-                        const std::vector<int64_t>& track_ids, const Eigen::Matrix3d& R_1_2,
+                        const std::vector<int64_t>& landmark_ids, const Eigen::Matrix3d& R_1_2,
                         const Eigen::Vector3d& t_1_2, const std::vector<int>& indices) {
   ScaleRays rays;
   rays.t_1_2 = t_1_2.normalized();
   for (int i : indices) {
-    rays.track_ids.push_back(track_ids[i]);
+    rays.landmark_ids.push_back(landmark_ids[i]);
     rays.bearings_1.push_back(f1[i].normalized());
     rays.rays_2.push_back((R_1_2 * f2[i]).normalized());
   }
@@ -68,8 +68,8 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
   const double cos_max = std::cos(3.0 * M_PI / 180.0);
   std::vector<std::pair<double, double>> scales;  // (s_i, weight)
   double weight_sum = 0;
-  for (size_t k = 0; k < rays.track_ids.size(); ++k) {
-    const Landmark* l = particle.map.Find(rays.track_ids[k]);
+  for (size_t k = 0; k < rays.landmark_ids.size(); ++k) {
+    const Landmark* l = particle.map.Find(rays.landmark_ids[k]);
     if (!l) continue;
     double relative_sigma;
     if (l->kind == LandmarkKind::kInverseDepth) {

@@ -141,14 +141,22 @@ bool FastSlam2Options::IsValid(std::string* error) const {
   return true;
 }
 
-FastSlam2Proposal::FastSlam2Proposal(const FastSlam2Options& options) : options_(options) {
+MotionPrior ConstantVelocityPrior(const ConstantVelocityOptions& options) {
+  return [options](const Particle& particle, const ProposalContext& context) {
+    return GaussianPosePrior{PredictConstantVelocity(particle, context.dt),
+                             ConstantVelocityCovariance(options, context.dt)};
+  };
+}
+
+FastSlam2Proposal::FastSlam2Proposal(const FastSlam2Options& options, MotionPrior prior)
+    : options_(options), prior_(std::move(prior)) {
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument(error);
+  if (!prior_) prior_ = ConstantVelocityPrior(options_.prior);
 }
 
 void FastSlam2Proposal::Prepare(const ProposalContext& context) {
   context_ = context;
-  S_prior_ = ConstantVelocityCovariance(options_.prior, context.dt);
   stats_ = ProposalStats();
   if (context.best_particle) {
     int used = 0;
@@ -165,18 +173,19 @@ SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* use
   const FrameMeasurements& frame = *context_.frame;
   const int dim = sensor.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
-  const SE3 T_pred = PredictConstantVelocity(particle, context_.dt);
-  const Matrix6d prior_info = S_prior_.inverse();
+  const GaussianPosePrior prior = prior_(particle, context_);
+  const Matrix6d prior_info = prior.S.inverse();
   Vector6d delta = Vector6d::Zero();
-  Matrix6d Sigma = S_prior_;
+  Matrix6d Sigma = prior.S;
   int used = 0;
   for (int it = 0; it < options_.iterations; ++it) {
-    const SE3 T_k = T_pred * SE3::Exp(delta);
+    const SE3 T_k = prior.T_mean * SE3::Exp(delta);
     Matrix6d A = prior_info;
     Vector6d b = -prior_info * delta;
     used = 0;
-    for (const Feature& f : frame.features) {
-      const Landmark* l = particle.map.Find(f.track_id);
+    for (size_t k = 0; k < frame.features.size(); ++k) {
+      const Feature& f = frame.features[k];
+      const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
       if (!l) continue;
       Eigen::Vector3d z;
       if (!sensor.MeasurementOf(f, &z)) continue;
@@ -200,7 +209,7 @@ SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* use
     if (used < options_.min_measurements) {
       used = 0;
       delta.setZero();
-      Sigma = S_prior_;
+      Sigma = prior.S;
       break;
     }
     Eigen::LDLT<Matrix6d> A_ldlt(A);
@@ -210,7 +219,7 @@ SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* use
   if (used_out) *used_out = used;
   SE3GaussianMixture q;
   const Vector6d floor = (Vector6d() << Eigen::Vector3d::Constant(1e-5), Eigen::Vector3d::Constant(1e-6)).finished();
-  q.Add(T_pred * SE3::Exp(delta), RegularizeCovariance(Sigma, floor), 1.0);
+  q.Add(prior.T_mean * SE3::Exp(delta), RegularizeCovariance(Sigma, floor), 1.0);
   return q;
 }
 
@@ -219,8 +228,9 @@ PoseSample FastSlam2Proposal::Sample(const ParticleView& view, CounterRng& rng) 
   PoseSample s;
   s.T_w_c = q.Sample(rng);
   s.log_q = q.LogDensity(s.T_w_c);
+  const GaussianPosePrior p = prior_(*view.particle, context_);
   SE3GaussianMixture prior;
-  prior.Add(PredictConstantVelocity(*view.particle, context_.dt), S_prior_, 1.0);
+  prior.Add(p.T_mean, p.S, 1.0);
   s.log_prior = prior.LogDensity(s.T_w_c);
   return s;
 }

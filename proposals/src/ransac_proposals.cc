@@ -132,13 +132,14 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   for (size_t k = 0; k < context.previous_frame->features.size(); ++k)
     previous.emplace(context.previous_frame->features[k].track_id, k);
   std::vector<Eigen::Vector3d> f1, f2;
-  std::vector<int64_t> ids;
-  for (const Feature& f : context.frame->features) {
+  std::vector<int64_t> ids;  // landmark ids, for the scale against each particle's map
+  for (size_t k = 0; k < context.frame->features.size(); ++k) {
+    const Feature& f = context.frame->features[k];
     const auto it = previous.find(f.track_id);
     if (it == previous.end()) continue;
     f1.push_back(context.previous_frame->features[it->second].bearing);
     f2.push_back(f.bearing);
-    ids.push_back(f.track_id);
+    ids.push_back(LandmarkIdOf(context, k));
   }
   report_.correspondences = static_cast<int>(f1.size());
   if (static_cast<int>(f1.size()) < std::max(options_.min_correspondences, FivePointEstimator::kMinNumSamples)) {
@@ -365,8 +366,9 @@ SE3GaussianMixture P3PMapProposal::Density(const Particle& particle, uint64_t se
   std::vector<Eigen::Vector3d> p_w;
   std::vector<Eigen::Vector2d> uv;
   const Eigen::Vector3d centre_w = particle.T_w_c.translation();
-  for (const Feature& f : context_.frame->features) {
-    const Landmark* l = particle.map.Find(f.track_id);
+  for (size_t k = 0; k < context_.frame->features.size(); ++k) {
+    const Feature& f = context_.frame->features[k];
+    const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
     if (!l) continue;
     double relative_sigma;
     if (l->kind == LandmarkKind::kInverseDepth) {

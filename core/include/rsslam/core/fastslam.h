@@ -8,7 +8,8 @@
 //  2. For every particle, in parallel, with its own counter-based RNG
 //     stream: sample a pose; for every feature, update the landmark with the
 //     feature's track (EKF, Joseph form) or create it (stereo / RGB-D: from
-//     the 3D point; mono: anchored inverse depth); accumulate the log
+//     the 3D point, in XYZ or, when its linearity index is high (far points),
+//     anchored inverse depth; mono: anchored inverse depth); accumulate the log
 //     likelihood; count the recently seen landmarks predicted in view but not
 //     observed, and delete those with a poor observation ratio.
 //  3. Normalise the weights (log-sum-exp), estimate (weighted mean, best
@@ -69,7 +70,8 @@ struct FastSlamOptions {
 
   // Monocular initialisation (Civera et al. 2008, sec. III-C): inverse depth
   // rho0 +- sigma_rho (1/m), converted to XYZ when the linearity index falls
-  // below linearity_threshold (their 10%).
+  // below linearity_threshold (their 10%). Stereo and RGB-D points start in
+  // XYZ only when their first measurement is already below it.
   double inverse_depth_rho0 = 0.1;
   double inverse_depth_sigma = 0.5;
   double linearity_threshold = 0.1;

@@ -3,15 +3,16 @@
 // state is only the landmark (3 numbers), never the pose.
 //
 // Two parameterisations:
-//  - kXyz: x = p_w, the point in the world frame (stereo, RGB-D, and
-//    converted monocular points).
+//  - kXyz: x = p_w, the point in the world frame (near stereo and RGB-D
+//    points, and converted inverse-depth points).
 //  - kInverseDepth: anchored inverse depth (Civera, Davison, Montiel,
 //    "Inverse Depth Parametrization for Monocular SLAM", IEEE T-RO 2008,
 //    eq. 3-4; Eade & Drummond, "Scalable Monocular SLAM", CVPR 2006):
 //    x = (theta, phi, rho): azimuth, elevation and inverse depth of the ray
 //    from the anchor, the particle's camera centre when the landmark was
-//    first seen. The anchor is part of the particle's path, hence exact
-//    given the particle, so it is stored but not estimated.
+//    first seen (monocular points, and far stereo / RGB-D points, whose
+//    depth is not Gaussian in XYZ). The anchor is part of the particle's
+//    path, hence exact given the particle, so it is stored but not estimated.
 //    p_w = anchor + m(theta, phi) / rho,
 //    m = (cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)).
 #pragma once
@@ -65,6 +66,19 @@ Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, d
                                   double fy, double cx, double cy, double pixel_sigma,
                                   double rho0, double sigma_rho);
 
+// An anchored inverse-depth landmark from a 3D point measured in the camera
+// (stereo, RGB-D) with its covariance, P = J cov J^T, J = d(theta, phi,
+// rho)/d(p_c) at p_c; rho = 1 / |p_c|. For a stereo point rho is nearly
+// linear in the disparity, so a far point's Gaussian holds where an XYZ one
+// would be banana-shaped (Paz, Pinies, Tardos, Neira, "Large-Scale 6-DOF SLAM
+// with Stereo-in-Hand", IEEE T-RO 2008, sec. III: near points XYZ, far points
+// inverse depth). p_c.norm() must be positive.
+Landmark MakeInverseDepthLandmarkFromPoint(const SE3& T_w_c, const Eigen::Vector3d& p_c,
+                                           const Eigen::Matrix3d& cov_p_c);
+// The linearity index a landmark made at its first view would have: alpha =
+// 0, d_1 = |p_c|, sigma_d the std of cov_p_c along the ray. Chooses between
+// MakeXyzLandmark (below the threshold) and MakeInverseDepthLandmarkFromPoint.
+double LinearityIndexOfPoint(const Eigen::Vector3d& p_c, const Eigen::Matrix3d& cov_p_c);
 // Linearity index of the depth (Civera et al. 2008, sec. IV, eq. 21):
 // L_d = (4 sigma_d / d_1) |cos(alpha)|, with sigma_d = sigma_rho / rho^2, d_1
 // the distance from the current camera centre to the point, alpha the angle

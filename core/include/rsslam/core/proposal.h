@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "rsslam/core/frame_measurements.h"
 #include "rsslam/core/measurement_models.h"
@@ -33,7 +34,16 @@ struct ProposalContext {
   // resampling) and the weighted-mean pose then; non-owning.
   const Particle* best_particle = nullptr;
   SE3 T_w_c_mean_previous;
+  // Per feature of *frame, the landmark id the filter updates with it: the
+  // track id, or the old landmark loop closure re-associated it with
+  // (FastSlam::Reassociate). Null: the track ids.
+  const std::vector<int64_t>* landmark_ids = nullptr;
 };
+
+// The landmark id of feature k of context.frame (see landmark_ids).
+inline int64_t LandmarkIdOf(const ProposalContext& context, size_t k) {
+  return context.landmark_ids ? (*context.landmark_ids)[k] : context.frame->features[k].track_id;
+}
 
 struct ParticleView {
   int index = 0;

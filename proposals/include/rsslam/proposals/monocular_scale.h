@@ -37,13 +37,13 @@ struct MonocularScaleOptions {
 // The rays of one hypothesis's inliers, in the previous camera's frame.
 struct ScaleRays {
   Eigen::Vector3d t_1_2 = Eigen::Vector3d::UnitZ();  // unit direction of the hypothesis
-  std::vector<int64_t> track_ids;
+  std::vector<int64_t> landmark_ids;
   std::vector<Eigen::Vector3d> bearings_1;  // f_1
   std::vector<Eigen::Vector3d> rays_2;      // b = R_1_2 f_2
 };
 ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& bearings_1,
                         const std::vector<Eigen::Vector3d>& bearings_2,
-                        const std::vector<int64_t>& track_ids, const Eigen::Matrix3d& R_1_2,
+                        const std::vector<int64_t>& landmark_ids, const Eigen::Matrix3d& R_1_2,
                         const Eigen::Vector3d& t_1_2, const std::vector<int>& indices);
 
 enum class ScaleSource { kMap, kVelocity, kInitialBaseline };

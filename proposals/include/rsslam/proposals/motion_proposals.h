@@ -8,7 +8,8 @@
 //                     e ~ N(0, diag(s_a^2 I, s_w^2 I) dt^4), i.e. the impulse
 //                     a dt acting for dt.
 //  fastslam2          Montemerlo et al., "FastSLAM 2.0", IJCAI 2003, eq. 11-13:
-//                     the constant-velocity prior updated by the frame's
+//                     a Gaussian motion prior (constant velocity unless one
+//                     is handed in) updated by the frame's
 //                     measurements of the particle's own landmarks,
 //                     Sigma = (Sigma_p^-1 + sum H^T Q^-1 H)^-1 with
 //                     Q = H_l P H_l^T + R, the mean found by a few Gauss-Newton
@@ -21,6 +22,7 @@
 #pragma once
 
 #include <Eigen/Cholesky>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -115,9 +117,22 @@ struct FastSlam2Options {
   bool IsValid(std::string* error) const;
 };
 
+// A particle's Gaussian motion prior at this frame: T = T_mean Exp(xi),
+// xi ~ N(0, S).
+struct GaussianPosePrior {
+  SE3 T_mean;
+  Matrix6d S = Matrix6d::Identity();
+};
+// Called from Sample() on several threads at once: must not modify shared state.
+using MotionPrior = std::function<GaussianPosePrior(const Particle&, const ProposalContext&)>;
+// The constant-velocity prior of `options` (PredictConstantVelocity,
+// ConstantVelocityCovariance).
+MotionPrior ConstantVelocityPrior(const ConstantVelocityOptions& options);
+
 class FastSlam2Proposal : public Proposal {
  public:
-  explicit FastSlam2Proposal(const FastSlam2Options& options);
+  // `prior` empty: the constant-velocity prior of options.prior.
+  explicit FastSlam2Proposal(const FastSlam2Options& options, MotionPrior prior = {});
   std::string name() const override { return "fastslam2"; }
   void Prepare(const ProposalContext& context) override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
@@ -128,8 +143,8 @@ class FastSlam2Proposal : public Proposal {
 
  private:
   FastSlam2Options options_;
+  MotionPrior prior_;
   ProposalContext context_;
-  Matrix6d S_prior_ = Matrix6d::Identity();
   ProposalStats stats_;
 };
 
