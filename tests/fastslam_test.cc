@@ -327,6 +327,32 @@ TEST(FastSlam, ReassociateMapsANewTrackToAnOldLandmark) {
   EXPECT_GT(slam.BestMap().Find(old_id)->num_observed, observed_before);
 }
 
+// Two features updating one landmark in a frame (a loop-closure alias next to
+// the old track): the second update sees the first, as one at a time.
+TEST(FastSlam, TwoFeaturesOfOneLandmarkInAFrameBothUpdateIt) {
+  Scenario sc = MakeStereoScenario(6, 0.0, 60, 7);
+  FastSlamOptions options;
+  options.num_particles = 4;
+  auto proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.002, 0.0005);
+  FastSlam slam(options, sc.sensor, proposal);
+  slam.Initialize(sc.truth[0].T_w_c);
+  for (int i = 0; i < 2; ++i) slam.Step(sc.sim->Frame(i));
+  FrameMeasurements f = sc.sim->Frame(2);
+  const Feature twin = f.features.front();
+  ASSERT_TRUE(slam.BestMap().Contains(twin.track_id));
+  const Landmark before = *slam.BestMap().Find(twin.track_id);
+  f.features.push_back(twin);
+  f.features.back().track_id = 2000000;
+  slam.Reassociate(2000000, twin.track_id);
+  slam.Step(f);
+  for (const Particle& p : slam.particles()) {
+    const Landmark* l = p.map.Find(twin.track_id);
+    ASSERT_NE(l, nullptr);
+    EXPECT_EQ(l->num_observed, before.num_observed + 2);
+    EXPECT_EQ(l->num_predicted, before.num_predicted + 2);
+  }
+}
+
 TEST(FastSlam, LandmarksNeverObservedAgainWhileInViewAreDeleted) {
   // Mismatch outliers are gated; a landmark whose track stops while it stays
   // in view loses its observation ratio and is removed.

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <map>
 
 #include "rsslam/core/landmark_map.h"
@@ -123,6 +124,47 @@ TEST(LandmarkMap, NodesAreFreedWhenNoVersionRefersToThem) {
     EXPECT_FALSE(weak.expired());  // b still holds it
   }
   EXPECT_TRUE(weak.expired());
+}
+
+// ReplaceSorted gives the map that Set one key at a time gives, leaves the
+// old version alone, and creates only the union of the keys' paths.
+TEST(LandmarkMap, ReplaceSortedEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
+  const int m = 100000;
+  IntMap base;
+  for (int k = 0; k < m; ++k) base.Set(k, k);
+  IntMap batched = base, one_by_one = base;
+  std::vector<IntMap::Replacement> sorted;
+  for (int k = 50000; k < 50400; ++k) {  // 400 nearby keys
+    sorted.emplace_back(k, std::make_shared<const int>(-k));
+    one_by_one.Set(k, -k);
+  }
+  sorted.emplace_back(99999, std::make_shared<const int>(7));  // and a far one
+  one_by_one.Set(99999, 7);
+  batched.ReplaceSorted(sorted);
+  ASSERT_TRUE(batched.CheckInvariants());
+  EXPECT_EQ(batched.size(), base.size());
+  EXPECT_EQ(batched.height(), base.height());
+  for (int k = 0; k < m; k += 997) EXPECT_EQ(*batched.Find(k), *one_by_one.Find(k));
+  for (const auto& r : sorted) EXPECT_EQ(*batched.Find(r.first), *r.second);
+  EXPECT_EQ(*base.Find(50000), 50000);  // the old version is unchanged
+  // The new version's own nodes are the union of the keys' paths (one at a
+  // time ends with the same nodes, after allocating k log M on the way).
+  const auto shared = IntMap::Memory({&base}).unique_nodes;
+  const size_t batch_new = IntMap::Memory({&base, &batched}).unique_nodes - shared;
+  std::cout << "[map numbers] 401 replacements in 1e5 keys (height " << base.height()
+            << "): " << batch_new << " new nodes\n";
+  EXPECT_LT(batch_new, sorted.size() + 3 * static_cast<size_t>(base.height()));
+  EXPECT_EQ(batch_new, IntMap::Memory({&base, &one_by_one}).unique_nodes - shared);
+  // Bad input changes nothing.
+  const IntMap before = batched;
+  std::vector<IntMap::Replacement> absent = {{5, std::make_shared<const int>(1)},
+                                             {m + 3, std::make_shared<const int>(1)}};
+  EXPECT_THROW(batched.ReplaceSorted(absent), std::logic_error);
+  std::vector<IntMap::Replacement> unsorted = {{6, std::make_shared<const int>(1)},
+                                               {5, std::make_shared<const int>(1)}};
+  EXPECT_THROW(batched.ReplaceSorted(unsorted), std::logic_error);
+  EXPECT_EQ(batched.root(), before.root());
+  EXPECT_EQ(*batched.Find(5), 5);
 }
 
 }  // namespace

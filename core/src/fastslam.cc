@@ -238,7 +238,7 @@ void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
 void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
                               const std::vector<int64_t>& landmark_ids,
                               const std::vector<int64_t>& unobserved_active, bool first,
-                              ParticleResult* result) {
+                              bool batch_updates, ParticleResult* result) {
   Particle& particle = particles_[i];
   const SE3 T_prev = particle.T_w_c;
   SE3 T_w_c = T_prev;
@@ -270,6 +270,15 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   const int dim = sensor_.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
   LandmarkMap& map = particle.map;
+  // Updated landmarks are written back in one ReplaceSorted at the end (one
+  // pass over the union of their tree paths) unless a landmark id occurs
+  // twice this frame, when a later feature must see the earlier update.
+  std::vector<LandmarkMap::Replacement> updated;
+  if (batch_updates) updated.reserve(frame.features.size() + unobserved_active.size());
+  auto store = [&](int64_t id, Landmark&& l) {
+    if (batch_updates) updated.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
+    else map.Set(id, std::move(l));
+  };
   auto maybe_delete = [&](int64_t id, const Landmark& l) {
     if (l.num_predicted >= options_.deletion_min_predicted &&
         l.num_observed < options_.deletion_min_ratio * l.num_predicted) {
@@ -330,7 +339,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     ++l.num_predicted;  // it is in view: the frontend saw it
     if (!pred.valid) {
       ++result->gated;
-      if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+      if (!maybe_delete(id, l)) store(id, std::move(l));
       continue;
     }
     const EkfUpdateResult upd =
@@ -338,7 +347,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     if (!upd.valid) {
       // S not positive definite: no information from this measurement.
       ++result->gated;
-      map.Set(id, std::move(l));
+      store(id, std::move(l));
       continue;
     }
     // Robust likelihood: the distance counts at most `gate`.
@@ -353,7 +362,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     } else {
       ++result->gated;
     }
-    if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+    if (!maybe_delete(id, l)) store(id, std::move(l));
   }
 
   // Recently seen landmarks not observed this frame: predicted in view?
@@ -364,8 +373,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     if (!pred.visible) continue;
     Landmark l = *existing;
     ++l.num_predicted;
-    if (!maybe_delete(id, l)) map.Set(id, std::move(l));
+    if (!maybe_delete(id, l)) store(id, std::move(l));
   }
+  std::sort(updated.begin(), updated.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  map.ReplaceSorted(updated);
 }
 
 StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true) {
@@ -385,9 +397,11 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
   std::vector<int64_t> unobserved_active;
+  bool batch_updates = true;  // every landmark id at most once this frame
   {
     std::vector<int64_t> observed = landmark_ids;
     std::sort(observed.begin(), observed.end());
+    batch_updates = std::adjacent_find(observed.begin(), observed.end()) == observed.end();
     for (auto it = last_seen_frame_.begin(); it != last_seen_frame_.end();) {
       if (step_ - it->second > options_.active_window) {
         it = last_seen_frame_.erase(it);
@@ -429,7 +443,8 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   if (first) {
     // All particles sit at the same pose and initialisation is deterministic:
     // build the first map once and share it.
-    UpdateParticle(0, context, frame, landmark_ids, unobserved_active, first, &results[0]);
+    UpdateParticle(0, context, frame, landmark_ids, unobserved_active, first, batch_updates,
+                   &results[0]);
     for (int i = 1; i < n; ++i) {
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
@@ -437,7 +452,8 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     }
   } else {
     pool_->ParallelFor(n, [&](int i) {
-      UpdateParticle(i, context, frame, landmark_ids, unobserved_active, first, &results[i]);
+      UpdateParticle(i, context, frame, landmark_ids, unobserved_active, first, batch_updates,
+                     &results[i]);
     });
   }
   const auto t2 = std::chrono::steady_clock::now();

@@ -132,7 +132,7 @@ class FastSlam {
   void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
                       const std::vector<int64_t>& landmark_ids,
                       const std::vector<int64_t>& unobserved_active, bool first,
-                      ParticleResult* result);
+                      bool batch_updates, ParticleResult* result);
 
   FastSlamOptions options_;
   SensorModel sensor_;

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <unordered_set>
 #include <utility>
 #include <vector>
@@ -69,6 +70,21 @@ class PersistentMap {
     bool inserted = false;
     root_ = SetRec(root_, key, std::move(value), &inserted);
     if (inserted) ++size_;
+  }
+  // Replaces the values of keys already in the map, all in one pass:
+  // `sorted` is ascending by key, without duplicates. The shape is unchanged
+  // and the new nodes are the union of the keys' root paths: k updates of
+  // nearby keys allocate about k + log M nodes where k calls of Set allocate
+  // k log M (most of them freed at once by the next call). This keeps
+  // FastSLAM's step time nearly flat in M: a frame's landmarks are mostly
+  // recent tracks, hence nearby ids. Throws std::logic_error, leaving the map
+  // unchanged, when a key is absent or the order is wrong.
+  using Replacement = std::pair<Key, std::shared_ptr<const V>>;
+  void ReplaceSorted(const std::vector<Replacement>& sorted) {
+    for (size_t i = 1; i < sorted.size(); ++i)
+      if (!(sorted[i - 1].first < sorted[i].first))
+        throw std::logic_error("PersistentMap::ReplaceSorted: keys not strictly ascending");
+    if (!sorted.empty()) root_ = ReplaceRec(root_, sorted.data(), sorted.data() + sorted.size());
   }
   // Removes key; returns false when it was absent (then nothing is copied).
   bool Erase(Key key) {
@@ -166,6 +182,17 @@ class PersistentMap {
     if (key < n->key) return Balance(n->key, n->value, SetRec(n->left, key, std::move(value), inserted), n->right);
     if (n->key < key) return Balance(n->key, n->value, n->left, SetRec(n->right, key, std::move(value), inserted));
     return Make(key, std::move(value), n->left, n->right);  // replace: same shape
+  }
+  static NodePtr ReplaceRec(const NodePtr& n, const Replacement* begin, const Replacement* end) {
+    if (begin == end) return n;  // nothing below changes: share the subtree
+    if (!n) throw std::logic_error("PersistentMap::ReplaceSorted: a key is not in the map");
+    const Replacement* mid = std::lower_bound(
+        begin, end, n->key, [](const Replacement& r, Key key) { return r.first < key; });
+    const bool here = mid != end && mid->first == n->key;
+    NodePtr left = ReplaceRec(n->left, begin, mid);
+    NodePtr right = ReplaceRec(n->right, here ? mid + 1 : mid, end);
+    return std::make_shared<const Node>(
+        Node{n->key, n->height, here ? mid->second : n->value, std::move(left), std::move(right)});
   }
   // Removes the minimum of a non-empty tree, returning it in *min.
   static NodePtr EraseMin(const NodePtr& n, NodePtr* min) {
