@@ -132,6 +132,34 @@ TEST(Database, DirectIndexStoredAndLevelChecked) {
   EXPECT_GT(db.Memory().direct_bytes, 0u);
 }
 
+// Postings store the gap to the word's previous entry as a varint: gaps of
+// 1, 2, 3 and 4 bytes, and the window cut inside a long gap, decode exactly.
+TEST(Database, PostingGapsOfEveryVarintLengthDecode) {
+  const auto voc = RandomVocabulary(8, 2, 2000, 3);
+  DatabaseOptions o;
+  o.use_direct_index = false;
+  Database db(voc, o);
+  std::mt19937_64 rng(9);
+  const BowVector word = RandomBow(*voc, &rng, 40);
+  const std::vector<uint32_t> at = {0, 1, 129, 20000, 2200000};  // gaps < 2^7, 2^14, 2^21, 2^28
+  const BowVector empty;
+  std::vector<BowVector> entries;
+  for (uint32_t e = 0; e <= at.back(); ++e) {
+    const bool has = std::binary_search(at.begin(), at.end(), e);
+    db.Add(has ? word : empty);
+    if (has) entries.push_back(word);
+  }
+  const auto r = db.Query(word, 10);
+  ASSERT_EQ(r.size(), at.size());
+  for (size_t i = 0; i < at.size(); ++i) {
+    EXPECT_EQ(r[i].entry, at[i]);  // equal scores: ordered by entry
+    EXPECT_EQ(r[i].score, L1Score(word, word));
+  }
+  const auto windowed = db.Query(word, 10, 100000);
+  ASSERT_EQ(windowed.size(), 4u);
+  EXPECT_EQ(windowed.back().entry, 20000u);
+}
+
 // Real images: ORB of the KITTI, EuRoC and TUM excerpts through a k = 10,
 // L = 4 tree; every image retrieves itself first, the query equals brute
 // force, and an entry costs at most 10 kB (inverted + direct index).
@@ -168,9 +196,10 @@ TEST(DatabaseRealData, RealImagesMatchBruteForceAndFitTheMemoryBudget) {
   RecordProperty("bytes_per_entry", std::to_string(m.BytesPerEntry()));
   std::printf("database: %zu entries, %.0f bytes an entry (inverted %.0f)\n", m.entries, m.BytesPerEntry(),
               m.InvertedBytesPerEntry());
-  // The fixed per-word list headers dominate a database this small; the
-  // per-entry share is what grows: posting + direct index bytes.
-  const double per_entry = double(m.inverted_bytes - voc->num_words() * sizeof(std::vector<int>) + m.direct_bytes) /
+  // The fixed per-word list headers and last entries dominate a database
+  // this small; the per-entry share is what grows: posting + direct index bytes.
+  const size_t per_word = sizeof(std::vector<uint8_t>) + sizeof(uint32_t);
+  const double per_entry = double(m.inverted_bytes - voc->num_words() * per_word + m.direct_bytes) /
                            double(m.entries);
   EXPECT_LE(per_entry, 10240.0);
 }

@@ -1,9 +1,15 @@
 #include "rsslam/vocab/database.h"
 
 #include <algorithm>
+#include <cstring>
 #include <stdexcept>
 
 namespace rsslam {
+
+namespace {
+// A posting's bytes at most: a 5-byte varint of a 32-bit difference, a float.
+constexpr size_t kMaxPostingBytes = 5 + sizeof(float);
+}  // namespace
 
 bool DatabaseOptions::IsValid(std::string* error) const {
   if (direct_index_level < 0) {
@@ -19,6 +25,7 @@ Database::Database(std::shared_ptr<const Vocabulary> vocabulary, const DatabaseO
   std::string error;
   if (!options_.IsValid(&error)) throw std::invalid_argument("DatabaseOptions: " + error);
   inverted_.resize(vocabulary_->num_words());
+  last_entry_.assign(vocabulary_->num_words(), 0);
   // Nodes a feature can be listed under: those of the level, and leaves
   // above it.
   const int level = options_.direct_index_level;
@@ -39,12 +46,23 @@ Database::Database(std::shared_ptr<const Vocabulary> vocabulary, const DatabaseO
 uint32_t Database::Add(const BowVector& bow, const DirectIndex* direct) {
   const uint32_t id = static_cast<uint32_t>(num_entries_++);
   for (size_t i = 0; i < bow.words.size(); ++i) {
-    std::vector<Posting>& list = inverted_.at(bow.words[i]);
+    const uint32_t w = bow.words[i];
+    std::vector<uint8_t>& list = inverted_.at(w);
     // Growth by 1.25 instead of libstdc++'s 2 keeps the slack (and the bytes
     // an entry costs) low: ~11% unused on average against ~19% at 1.5,
     // still amortised O(1) a posting.
-    if (list.size() == list.capacity()) list.reserve(list.size() + list.size() / 4 + 1);
-    list.push_back({id, bow.values[i]});
+    if (list.size() + kMaxPostingBytes > list.capacity())
+      list.reserve(list.size() + list.size() / 4 + kMaxPostingBytes);
+    uint32_t delta = id - last_entry_[w];  // the first posting: id - 0
+    last_entry_[w] = id;
+    while (delta >= 0x80) {
+      list.push_back(static_cast<uint8_t>(delta | 0x80));
+      delta >>= 7;
+    }
+    list.push_back(static_cast<uint8_t>(delta));
+    uint8_t value[sizeof(float)];
+    std::memcpy(value, &bow.values[i], sizeof(float));
+    list.insert(list.end(), value, value + sizeof(float));
   }
   if (options_.use_direct_index) {
     CompactDirect c;
@@ -88,12 +106,24 @@ std::vector<QueryResult> Database::Query(const BowVector& query, int max_results
   // (the order of L1Score), so scores equal the brute-force ones exactly.
   scratch_.assign(limit, 0.0f);
   for (size_t i = 0; i < query.words.size(); ++i) {
-    const std::vector<Posting>& list = inverted_[query.words[i]];
+    const std::vector<uint8_t>& list = inverted_[query.words[i]];
     const float q = query.values[i];
-    // Postings are in increasing entry id: stop at the window's end.
-    for (const Posting& p : list) {
-      if (p.entry >= limit) break;
-      scratch_[p.entry] += std::min(q, p.value);
+    const uint8_t* p = list.data();
+    const uint8_t* const end = p + list.size();
+    uint32_t entry = 0;
+    while (p < end) {
+      uint32_t delta = 0;
+      for (int shift = 0;; shift += 7) {
+        const uint8_t b = *p++;
+        delta |= uint32_t(b & 0x7f) << shift;
+        if (!(b & 0x80)) break;
+      }
+      entry += delta;
+      if (entry >= limit) break;  // postings are in increasing entry id: the window's end
+      float value;
+      std::memcpy(&value, p, sizeof(float));
+      p += sizeof(float);
+      scratch_[entry] += std::min(q, value);
     }
   }
   for (size_t e = 0; e < limit; ++e)
@@ -138,8 +168,9 @@ DirectIndex Database::Direct(uint32_t entry) const {
 DatabaseMemory Database::Memory() const {
   DatabaseMemory m;
   m.entries = num_entries_;
-  m.inverted_bytes = inverted_.capacity() * sizeof(std::vector<Posting>);
-  for (const auto& list : inverted_) m.inverted_bytes += list.capacity() * sizeof(Posting);
+  m.inverted_bytes = inverted_.capacity() * sizeof(std::vector<uint8_t>) +
+                     last_entry_.capacity() * sizeof(uint32_t);
+  for (const auto& list : inverted_) m.inverted_bytes += list.capacity();
   m.direct_bytes = direct_.capacity() * sizeof(CompactDirect);
   for (const auto& c : direct_)
     m.direct_bytes += c.ranks.capacity();
@@ -147,7 +178,8 @@ DatabaseMemory Database::Memory() const {
 }
 
 void Database::Clear() {
-  for (auto& list : inverted_) std::vector<Posting>().swap(list);
+  for (auto& list : inverted_) std::vector<uint8_t>().swap(list);
+  std::fill(last_entry_.begin(), last_entry_.end(), 0);
   direct_.clear();
   num_entries_ = 0;
 }

@@ -60,10 +60,6 @@ class Database {
   void Clear();
 
  private:
-  struct Posting {
-    uint32_t entry;
-    float value;
-  };
   // Per entry, compactly: for each feature the rank of its node among the
   // nodes of the direct-index level (1 byte when there are at most 255 such
   // nodes, else 2); Direct() regroups them.
@@ -73,7 +69,12 @@ class Database {
 
   std::shared_ptr<const Vocabulary> vocabulary_;
   DatabaseOptions options_;
-  std::vector<std::vector<Posting>> inverted_;  // one list per word
+  // Inverted index, one byte list per word: its postings in increasing entry
+  // id, each the difference to the previous posting's entry (LEB128 varint,
+  // one byte while the word recurs within 128 entries) and then the float
+  // value's 4 bytes: ~5 bytes a posting instead of 8, values exact.
+  std::vector<std::vector<uint8_t>> inverted_;
+  std::vector<uint32_t> last_entry_;  // per word, the entry of its last posting
   std::vector<CompactDirect> direct_;
   std::vector<int32_t> rank_of_node_;     // -1 for nodes not at the level
   std::vector<uint32_t> node_of_rank_;
