@@ -197,15 +197,21 @@ TEST(VocabularyTree, TransformIsL1NormalisedSortedAndDirectIndexCoversAllFeature
   std::vector<int> seen(images[3].size(), 0);
   for (size_t j = 0; j < direct.nodes.size(); ++j) {
     EXPECT_LE(voc.NodeLevel(direct.nodes[j]), 2);
+    if (j) {
+      EXPECT_LT(direct.nodes[j - 1], direct.nodes[j]);
+    }
     for (uint32_t f = direct.offsets[j]; f < direct.offsets[j + 1]; ++f) {
       ++seen[direct.features[f]];
+      if (f > direct.offsets[j]) {
+        EXPECT_LT(direct.features[f - 1], direct.features[f]);  // increasing within a node
+      }
       uint32_t node = 0;
       voc.Quantize(images[3].row(direct.features[f]), 2, &node);
       EXPECT_EQ(node, direct.nodes[j]);
     }
   }
   for (int s : seen) EXPECT_EQ(s, 1);
-  // The batched descent of Transform gives each descriptor Quantize's word.
+  // Transform gives each descriptor Quantize's word.
   std::vector<uint32_t> words;
   for (size_t j = 0; j < images[3].size(); ++j) words.push_back(voc.Quantize(images[3].row(j)));
   const BowVector one_by_one = voc.FromWords(words);
@@ -213,6 +219,7 @@ TEST(VocabularyTree, TransformIsL1NormalisedSortedAndDirectIndexCoversAllFeature
   EXPECT_EQ(one_by_one.values, bow.values);
   DescriptorSet wrong(DescriptorType::kFloat128, 2);
   EXPECT_THROW(voc.Transform(wrong, &bow), std::invalid_argument);
+  EXPECT_THROW(voc.FromWords({0, static_cast<uint32_t>(voc.num_words())}), std::invalid_argument);
 }
 
 TEST(VocabularyFile, RoundTripIsExact) {

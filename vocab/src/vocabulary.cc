@@ -10,6 +10,7 @@
 #include <mutex>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 namespace rsslam {
@@ -249,6 +250,36 @@ void BuildTree(Trainer* trainer, TrainNode* root, int num_threads) {
   for (auto& t : threads) t.join();
 }
 
+// Stable LSD radix sort of *v by key(x) < 2^bits, 11 bits a pass. For the
+// ~1000 words of an image (17 bits for 70k words: two passes) it is several
+// times faster than std::sort, which took two thirds of Transform's time.
+template <typename T, typename Key>
+void RadixSort(std::vector<T>* v, int bits, Key key) {
+  constexpr int kPassBits = 11;
+  constexpr uint32_t kBuckets = 1u << kPassBits;
+  std::vector<T> sorted(v->size());
+  std::vector<uint32_t> start(kBuckets);
+  for (int shift = 0; shift < bits; shift += kPassBits) {
+    std::fill(start.begin(), start.end(), 0u);
+    for (const T& x : *v) ++start[(key(x) >> shift) & (kBuckets - 1)];
+    uint32_t sum = 0;
+    for (uint32_t& c : start) {
+      const uint32_t n = c;
+      c = sum;
+      sum += n;
+    }
+    for (const T& x : *v) sorted[start[(key(x) >> shift) & (kBuckets - 1)]++] = x;
+    v->swap(sorted);
+  }
+}
+
+// Bits needed for values below n (at least 1).
+int BitsFor(uint64_t n) {
+  int bits = 1;
+  while (bits < 64 && (uint64_t(1) << bits) < n) ++bits;
+  return bits;
+}
+
 }  // namespace
 
 Vocabulary Vocabulary::Train(const std::vector<DescriptorSet>& images, const VocabularyOptions& options,
@@ -383,7 +414,11 @@ uint32_t Vocabulary::Quantize(const uint64_t* d, int level, uint32_t* node_at_le
 }
 
 BowVector Vocabulary::FromWords(std::vector<uint32_t> words) const {
-  std::sort(words.begin(), words.end());
+  for (uint32_t w : words)
+    if (w >= num_words())
+      throw std::invalid_argument("FromWords: word " + std::to_string(w) + " of a " +
+                                  std::to_string(num_words()) + "-word vocabulary");
+  RadixSort(&words, BitsFor(num_words()), [](uint32_t w) { return w; });
   BowVector bow;
   double sum = 0;
   for (size_t i = 0; i < words.size();) {
@@ -420,7 +455,8 @@ void Vocabulary::Transform(const DescriptorSet& descriptors, BowVector* bow, Dir
   }
   *bow = FromWords(std::move(words));
   if (!direct) return;
-  std::sort(node_feature.begin(), node_feature.end());
+  // By node; stable, so features stay in increasing order within a node.
+  RadixSort(&node_feature, BitsFor(num_nodes()), [](uint64_t x) { return x >> 32; });
   direct->level = direct_level;
   direct->nodes.clear();
   direct->offsets.clear();

@@ -111,6 +111,7 @@ class Vocabulary {
   void Transform(const DescriptorSet& descriptors, BowVector* bow, DirectIndex* direct = nullptr,
                  int direct_level = 2) const;
   // The vector of a list of word ids (one per feature): tf * weight, L1-normalised.
+  // std::invalid_argument for a word id >= num_words().
   BowVector FromWords(std::vector<uint32_t> words) const;
 
  private:
