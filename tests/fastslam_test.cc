@@ -294,58 +294,59 @@ TEST(FastSlam, RobustLikelihoodKeepsParticlesAliveWithOneHugeOutlier) {
   EXPECT_LT(fragile.second, 0.2 * robust.second);
 }
 
+// Stereo FastSLAM on accurate odometry after the first `frames` frames of sc.
+std::unique_ptr<FastSlam> StereoSlamAfter(const Scenario& sc, int particles, int frames) {
+  FastSlamOptions options;
+  options.num_particles = particles;
+  auto slam = std::make_unique<FastSlam>(
+      options, sc.sensor, std::make_shared<NoisyOdometryProposal>(sc.truth, 0.002, 0.0005));
+  slam->Initialize(sc.truth[0].T_w_c);
+  for (int i = 0; i < frames; ++i) slam->Step(sc.sim->Frame(i));
+  return slam;
+}
+
 TEST(FastSlam, ReassociateMapsANewTrackToAnOldLandmark) {
   Scenario sc = MakeStereoScenario(6, 0.0, 60, 7);
-  FastSlamOptions options;
-  options.num_particles = 8;
-  auto proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.002, 0.0005);
-  FastSlam slam(options, sc.sensor, proposal);
-  slam.Initialize(sc.truth[0].T_w_c);
-  for (int i = 0; i < 3; ++i) slam.Step(sc.sim->Frame(i));
+  const auto slam = StereoSlamAfter(sc, 8, 3);
   // Frame 3: relabel one old track with a fresh id, as a tracker that lost
   // it would; first it creates a new landmark, then loop closure hands it back.
   FrameMeasurements f = sc.sim->Frame(3);
   int64_t old_id = -1;
   for (Feature& feat : f.features)
-    if (slam.BestMap().Contains(feat.track_id)) {
+    if (slam->BestMap().Contains(feat.track_id)) {
       old_id = feat.track_id;
       feat.track_id = 1000000;
       break;
     }
   ASSERT_GE(old_id, 0);
-  const int observed_before = slam.BestMap().Find(old_id)->num_observed;
-  slam.Step(f);
-  EXPECT_TRUE(slam.BestMap().Contains(1000000));
-  slam.Reassociate(1000000, old_id);
-  EXPECT_EQ(slam.LandmarkIdOf(1000000), old_id);
-  for (const Particle& p : slam.particles()) EXPECT_FALSE(p.map.Contains(1000000));
+  const int observed_before = slam->BestMap().Find(old_id)->num_observed;
+  slam->Step(f);
+  EXPECT_TRUE(slam->BestMap().Contains(1000000));
+  slam->Reassociate(1000000, old_id);
+  EXPECT_EQ(slam->LandmarkIdOf(1000000), old_id);
+  for (const Particle& p : slam->particles()) EXPECT_FALSE(p.map.Contains(1000000));
   FrameMeasurements g = sc.sim->Frame(4);
   for (Feature& feat : g.features)
     if (feat.track_id == old_id) feat.track_id = 1000000;
-  slam.Step(g);
-  EXPECT_FALSE(slam.BestMap().Contains(1000000));
-  EXPECT_GT(slam.BestMap().Find(old_id)->num_observed, observed_before);
+  slam->Step(g);
+  EXPECT_FALSE(slam->BestMap().Contains(1000000));
+  EXPECT_GT(slam->BestMap().Find(old_id)->num_observed, observed_before);
 }
 
 // Two features updating one landmark in a frame (a loop-closure alias next to
 // the old track): the second update sees the first, as one at a time.
 TEST(FastSlam, TwoFeaturesOfOneLandmarkInAFrameBothUpdateIt) {
   Scenario sc = MakeStereoScenario(6, 0.0, 60, 7);
-  FastSlamOptions options;
-  options.num_particles = 4;
-  auto proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.002, 0.0005);
-  FastSlam slam(options, sc.sensor, proposal);
-  slam.Initialize(sc.truth[0].T_w_c);
-  for (int i = 0; i < 2; ++i) slam.Step(sc.sim->Frame(i));
+  const auto slam = StereoSlamAfter(sc, 4, 2);
   FrameMeasurements f = sc.sim->Frame(2);
   const Feature twin = f.features.front();
-  ASSERT_TRUE(slam.BestMap().Contains(twin.track_id));
-  const Landmark before = *slam.BestMap().Find(twin.track_id);
+  ASSERT_TRUE(slam->BestMap().Contains(twin.track_id));
+  const Landmark before = *slam->BestMap().Find(twin.track_id);
   f.features.push_back(twin);
   f.features.back().track_id = 2000000;
-  slam.Reassociate(2000000, twin.track_id);
-  slam.Step(f);
-  for (const Particle& p : slam.particles()) {
+  slam->Reassociate(2000000, twin.track_id);
+  slam->Step(f);
+  for (const Particle& p : slam->particles()) {
     const Landmark* l = p.map.Find(twin.track_id);
     ASSERT_NE(l, nullptr);
     EXPECT_EQ(l->num_observed, before.num_observed + 2);
