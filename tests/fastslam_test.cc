@@ -141,6 +141,7 @@ NeesRun RunFastSlam2Nees(int frames, int particles, uint64_t seed) {
   options.num_threads = 2;
   options.seed = seed;
   options.weighting = Weighting::kImportance;
+  options.far_points_inverse_depth = true;  // XYZ: ATE 0.086 instead of 0.028 m over 500 frames
   auto proposal = std::make_shared<FastSlam2Proposal>(
       FastSlam2Options(), rsslam::testing::NoisyOdometryPrior(sc.truth, 0.01, 0.002));
   FastSlam slam(options, sc.sensor, proposal);
@@ -418,12 +419,20 @@ TEST(FastSlam, StepSummaryCarriesTheProposalsDegeneracy) {
   }
 }
 
-// Stereo landmarks start in XYZ or inverse depth by the linearity index of
-// their first measurement (far points in inverse depth).
+// With far_points_inverse_depth, stereo landmarks start in XYZ or inverse
+// depth by the linearity index of their first measurement; without, in XYZ.
 TEST(FastSlam, FarStereoPointsStartInInverseDepth) {
   Scenario sc = MakeStereoScenario(40, 0.0, 200, 4);
   FastSlamOptions options;
   options.num_particles = 3;
+  {
+    FastSlam xyz_only(options, sc.sensor, std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01, 0.002));
+    xyz_only.Initialize(sc.truth[0].T_w_c);
+    xyz_only.Step(sc.sim->Frame(0));
+    ASSERT_GT(xyz_only.BestMap().size(), 0u);
+    xyz_only.BestMap().ForEach([](int64_t, const Landmark& l) { EXPECT_EQ(l.kind, LandmarkKind::kXyz); });
+  }
+  options.far_points_inverse_depth = true;
   // Civera's 10% puts every point past ~1 m (12 cm baseline) in inverse
   // depth; at 40% points nearer than ~4 m start in XYZ: both kinds occur.
   options.linearity_threshold = 0.4;

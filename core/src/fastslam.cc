@@ -321,10 +321,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
         }
         if (!(p_c.z() > 0)) continue;
         // The parameterisation by Civera's linearity index, as for converting
-        // monocular points: far stereo points start in inverse depth.
-        l = LinearityIndexOfPoint(p_c, cov) < options_.linearity_threshold
-                ? MakeXyzLandmark(T_w_c, p_c, cov)
-                : MakeInverseDepthLandmarkFromPoint(T_w_c, p_c, cov);
+        // monocular points: far points start in inverse depth.
+        l = options_.far_points_inverse_depth &&
+                    LinearityIndexOfPoint(p_c, cov) >= options_.linearity_threshold
+                ? MakeInverseDepthLandmarkFromPoint(T_w_c, p_c, cov)
+                : MakeXyzLandmark(T_w_c, p_c, cov);
       }
       l.first_frame = frame.frame_index;
       l.last_observed_frame = frame.frame_index;

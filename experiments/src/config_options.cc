@@ -27,6 +27,8 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
   b.Field("inverse_depth_sigma", &o->inverse_depth_sigma, "1/m");
   b.Field("linearity_threshold", &o->linearity_threshold,
           "inverse depth to XYZ below this linearity index (Civera et al.)");
+  b.Field("far_points_inverse_depth", &o->far_points_inverse_depth,
+          "stereo / RGB-D points at or above linearity_threshold start in inverse depth");
   b.Field("motion_sigma_translation", &o->motion_sigma_translation, "m/s, importance prior");
   b.Field("motion_sigma_rotation", &o->motion_sigma_rotation, "rad/s, importance prior");
   b.CheckValid(o);

@@ -8,7 +8,7 @@
 //  2. For every particle, in parallel, with its own counter-based RNG
 //     stream: sample a pose; for every feature, update the landmark with the
 //     feature's track (EKF, Joseph form) or create it (stereo / RGB-D: from
-//     the 3D point, in XYZ or, when its linearity index is high (far points),
+//     the 3D point, in XYZ or, with far_points_inverse_depth, far points in
 //     anchored inverse depth; mono: anchored inverse depth); accumulate the log
 //     likelihood; count the recently seen landmarks predicted in view but not
 //     observed, and delete those with a poor observation ratio.
@@ -70,11 +70,17 @@ struct FastSlamOptions {
 
   // Monocular initialisation (Civera et al. 2008, sec. III-C): inverse depth
   // rho0 +- sigma_rho (1/m), converted to XYZ when the linearity index falls
-  // below linearity_threshold (their 10%). Stereo and RGB-D points start in
-  // XYZ only when their first measurement is already below it.
+  // below linearity_threshold (their 10%).
   double inverse_depth_rho0 = 0.1;
   double inverse_depth_sigma = 0.5;
   double linearity_threshold = 0.1;
+  // Stereo and RGB-D points whose first measurement has a linearity index of
+  // at least linearity_threshold start in inverse depth instead of XYZ (far
+  // points: Paz, Pinies, Tardos, Neira, T-RO 2008). Off by default: on the
+  // feature-level simulation (Gaussian pixel noise) it lowers FastSLAM 2.0's
+  // ATE from 0.086 to 0.028 m, but on rendered stereo (the demo street, 5
+  // seeds) the median ATE rises from 0.144 to 0.179 m.
+  bool far_points_inverse_depth = false;
 
   // Constant-velocity motion prior for the `importance` weighting (used when
   // the proposal does not return its own log_prior): the deviation from the

@@ -3,15 +3,15 @@
 // state is only the landmark (3 numbers), never the pose.
 //
 // Two parameterisations:
-//  - kXyz: x = p_w, the point in the world frame (near stereo and RGB-D
-//    points, and converted inverse-depth points).
+//  - kXyz: x = p_w, the point in the world frame (stereo and RGB-D points,
+//    and converted inverse-depth points).
 //  - kInverseDepth: anchored inverse depth (Civera, Davison, Montiel,
 //    "Inverse Depth Parametrization for Monocular SLAM", IEEE T-RO 2008,
 //    eq. 3-4; Eade & Drummond, "Scalable Monocular SLAM", CVPR 2006):
 //    x = (theta, phi, rho): azimuth, elevation and inverse depth of the ray
 //    from the anchor, the particle's camera centre when the landmark was
-//    first seen (monocular points, and far stereo / RGB-D points, whose
-//    depth is not Gaussian in XYZ). The anchor is part of the particle's
+//    first seen (monocular points; optionally far stereo / RGB-D points,
+//    whose depth is not Gaussian in XYZ). The anchor is part of the particle's
 //    path, hence exact given the particle, so it is stored but not estimated.
 //    p_w = anchor + m(theta, phi) / rho,
 //    m = (cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta)).
