@@ -169,11 +169,15 @@ void FastSlam2Proposal::Prepare(const ProposalContext& context) {
 }
 
 SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* used_out) const {
+  return Update(particle, prior_(particle, context_), used_out);
+}
+
+SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const GaussianPosePrior& prior,
+                                             int* used_out) const {
   const SensorModel& sensor = *context_.sensor;
   const FrameMeasurements& frame = *context_.frame;
   const int dim = sensor.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
-  const GaussianPosePrior prior = prior_(particle, context_);
   const Matrix6d prior_info = prior.S.inverse();
   Vector6d delta = Vector6d::Zero();
   Matrix6d Sigma = prior.S;
@@ -224,11 +228,11 @@ SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* use
 }
 
 PoseSample FastSlam2Proposal::Sample(const ParticleView& view, CounterRng& rng) const {
-  const SE3GaussianMixture q = Density(*view.particle);
+  const GaussianPosePrior p = prior_(*view.particle, context_);
+  const SE3GaussianMixture q = Update(*view.particle, p, nullptr);
   PoseSample s;
   s.T_w_c = q.Sample(rng);
   s.log_q = q.LogDensity(s.T_w_c);
-  const GaussianPosePrior p = prior_(*view.particle, context_);
   SE3GaussianMixture prior;
   prior.Add(p.T_mean, p.S, 1.0);
   s.log_prior = prior.LogDensity(s.T_w_c);

@@ -142,6 +142,9 @@ class FastSlam2Proposal : public Proposal {
   SE3GaussianMixture Density(const Particle& particle, int* used = nullptr) const;
 
  private:
+  // `prior` updated by the frame's measurements of the particle's landmarks.
+  SE3GaussianMixture Update(const Particle& particle, const GaussianPosePrior& prior, int* used) const;
+
   FastSlam2Options options_;
   MotionPrior prior_;
   ProposalContext context_;
