@@ -387,5 +387,36 @@ TEST(ExperimentConfig, LoadsAFileWithInclude) {
   EXPECT_EQ(c.dataset.ReaderOptions().kind, DatasetKind::kKitti);
 }
 
+TEST(ExperimentConfig, SelfCalibrationNeedsAStereoImageSourceAndNoFixedOffset) {
+  auto error_of = [](const std::string& yaml) -> std::string {
+    try {
+      ParseExperimentConfig(yaml, "run.yaml");
+    } catch (const InputError& e) {
+      return e.detail();
+    }
+    return "";
+  };
+  const std::string kitti = "dataset: {kind: kitti, path: /data/kitti, sequence: \"01\", sensor: ";
+  EXPECT_EQ(error_of(kitti + "stereo}\nself_calibration: {frames: 50}\n"), "");
+  EXPECT_THAT(error_of(kitti + "mono}\nestimator: {proposal: rs_mono_5pt}\n"
+                               "self_calibration: {frames: 50}\n"),
+              AllOf(HasSubstr("self_calibration.frames"), HasSubstr("mono")));
+  EXPECT_THAT(error_of(kitti + "stereo}\nself_calibration: {frames: 50}\n"
+                               "frontend: {stereo: {disparity_offset_px: 0.5}}\n"),
+              HasSubstr("not both"));
+  EXPECT_THAT(error_of("dataset: {kind: sim, path: w.yaml, sensor: stereo, sim: {render: false}}\n"
+                       "self_calibration: {frames: 50}\n"),
+              HasSubstr("dataset.sim.render: true"));
+  EXPECT_THAT(error_of(kitti + "stereo}\nself_calibration: {frames: 1}\n"),
+              HasSubstr("self_calibration.frames"));
+  EXPECT_THAT(error_of(kitti + "stereo}\nself_calibration: {frame: 50}\n"),
+              AllOf(HasSubstr("frame"), HasSubstr("frames"), HasSubstr("max_offset_px")));
+  // The fixed offset and the pass's options are part of the effective config.
+  const std::string yaml = ExperimentConfigToYaml(
+      ParseExperimentConfig(kitti + "stereo}\nself_calibration: {frames: 50}\n", "run.yaml"));
+  EXPECT_THAT(yaml, HasSubstr("self_calibration:"));
+  EXPECT_THAT(yaml, HasSubstr("disparity_offset_px: 0"));
+}
+
 }  // namespace
 }  // namespace rsslam

@@ -4,6 +4,7 @@
 base: kitti_base.yaml
 config:
   dataset: {sensor: mono}
+  self_calibration: {frames: 0}  # a stereo rig's; the left camera alone has none
   estimator: {proposal: rs_mono_5pt}
 grid:
   dataset.sequence: ["01", "06"]

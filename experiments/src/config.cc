@@ -250,9 +250,27 @@ void BindOutputConfig(Binder& b, OutputConfig* o) {
   b.Field("progress", &o->progress, "progress bar on stderr");
 }
 
+void BindDisparityOffsetOptions(Binder& b, DisparityOffsetOptions* o) {
+  b.Field("frames", &o->frames, "frames of the calibration pass before the run; 0: off");
+  b.Field("min_offset_px", &o->min_offset_px, "search range of the offset");
+  b.Field("max_offset_px", &o->max_offset_px);
+  b.Field("grid_step_px", &o->grid_step_px, "coarse grid before the golden section");
+  b.Field("tolerance_px", &o->tolerance_px);
+  b.Field("min_disparity_px", &o->min_disparity_px, "points with less disparity are left out");
+  b.Field("threshold_px", &o->threshold_px, "inlier threshold and cost truncation");
+  b.Field("ransac_iterations", &o->ransac_iterations);
+  b.Field("refine_iterations", &o->refine_iterations);
+  b.Field("min_points", &o->min_points, "inliers a frame pair needs to count");
+  b.Field("max_rounds", &o->max_rounds, "rounds of inlier selection at the last estimate");
+  b.Field("seed", &o->seed);
+  b.CheckValid(o);
+}
+
 void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
   b.Section("dataset", &c->dataset, BindDatasetConfig);
   b.Section("frontend", &c->frontend, BindFrontendOptions, "images to measurements");
+  b.Section("self_calibration", &c->self_calibration, BindDisparityOffsetOptions,
+            "stereo disparity offset estimated from the images before the run");
   b.Section("estimator", &c->estimator, BindEstimatorConfig);
   b.Section("seeds", &c->seeds, BindSeedsConfig, "separate, logged seeds");
   b.Section("evaluation", &c->evaluation, BindEvaluationConfig);
@@ -295,6 +313,26 @@ void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
       }
       if (c->dataset.kind == DatasetSource::kSim && !c->dataset.sim.render) {
         *error = "estimator.loop_closure needs images: dataset.sim.render: true";
+        return false;
+      }
+    }
+    if (c->self_calibration.frames > 0) {
+      if (sensor != SensorKind::kStereo) {
+        *error = std::string("self_calibration.frames: the disparity offset is a stereo rig's; "
+                             "dataset.sensor is ") + ToString(sensor);
+        return false;
+      }
+      if (c->dataset.kind == DatasetSource::kSim && !c->dataset.sim.render) {
+        *error = "self_calibration.frames needs images: dataset.sim.render: true";
+        return false;
+      }
+      if (c->estimator.kind == EstimatorKind::kRgbdGraph) {
+        *error = "self_calibration.frames: rgbd_graph has no stereo frontend";
+        return false;
+      }
+      if (c->frontend.stereo.disparity_offset_px != 0) {
+        *error = "self_calibration.frames > 0 estimates frontend.stereo.disparity_offset_px; "
+                 "set one of them, not both";
         return false;
       }
     }

@@ -300,6 +300,8 @@ void BindStereoMatcherOptions(Binder& b, StereoMatcherOptions* o) {
   b.Field("search_radius_px", &o->search_radius_px);
   b.Field("pixel_sigma_px", &o->pixel_sigma_px);
   b.Field("octave_scale_factor", &o->octave_scale_factor);
+  b.Field("disparity_offset_px", &o->disparity_offset_px,
+          "added to every disparity (cx_right - cx_left); self_calibration.frames estimates it");
   b.CheckValid(o);
 }
 

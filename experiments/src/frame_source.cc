@@ -1,8 +1,10 @@
 #include "rsslam/experiments/frame_source.h"
 
 #include <filesystem>
+#include <functional>
 #include <future>
 #include <stdexcept>
+#include <unordered_map>
 #include <utility>
 
 #include "rsslam/core/errors.h"
@@ -128,13 +130,59 @@ FrontendOptions FrontendFor(const ExperimentConfig& config) {
   return o;
 }
 
-std::unique_ptr<Frontend> CreateFrontend(const ExperimentConfig& config,
+std::unique_ptr<Frontend> CreateFrontend(const FrontendOptions& options,
                                          const DatasetCalibration& calibration) {
   try {
-    return Frontend::Create(FrontendFor(config), calibration);
+    return Frontend::Create(options, calibration);
   } catch (const std::invalid_argument& e) {
     throw InputError("frontend", 0, e.what());
   }
+}
+
+// The calibration pass (stereo_self_calibration.h): the frontend, without
+// an offset, over the first self_calibration.frames frames; the stereo
+// points tracked from one frame to the next go to EstimateDisparityOffset.
+DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
+                                                 const DatasetCalibration& calibration,
+                                                 const std::function<Frame(size_t)>& load,
+                                                 size_t frames) {
+  auto frontend = CreateFrontend(FrontendFor(config), calibration);
+  std::vector<StereoPointPairs> pairs;
+  std::unordered_map<int64_t, Eigen::Vector3d> previous;
+  const size_t n = std::min(frames, static_cast<size_t>(config.self_calibration.frames));
+  for (size_t i = 0; i < n; ++i) {
+    const FrameMeasurements m = frontend->Process(load(i));
+    if (m.skipped) continue;  // the gate matches the next frame against the last processed one
+    std::unordered_map<int64_t, Eigen::Vector3d> current;
+    StereoPointPairs pair;
+    for (const Feature& f : m.features) {
+      if (!f.HasStereo()) continue;
+      const Eigen::Vector3d z(f.uv.x(), f.u_right, f.uv.y());
+      current.emplace(f.track_id, z);
+      const auto it = previous.find(f.track_id);
+      if (it == previous.end()) continue;
+      pair.z1.push_back(it->second);
+      pair.z2.push_back(z);
+    }
+    if (!pair.z1.empty()) pairs.push_back(std::move(pair));
+    previous = std::move(current);
+  }
+  return EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
+}
+
+// The frontend of an image source: with self_calibration.frames > 0, after
+// the calibration pass, with its offset (the estimate goes to *info).
+std::unique_ptr<Frontend> ImageFrontend(const ExperimentConfig& config,
+                                        const DatasetCalibration& calibration,
+                                        const std::function<Frame(size_t)>& load,
+                                        SourceInfo* info) {
+  FrontendOptions options = FrontendFor(config);
+  if (config.self_calibration.frames > 0 && calibration.stereo) {
+    info->self_calibration = CalibrateDisparityOffset(config, calibration, load, info->frames);
+    if (info->self_calibration->success)
+      options.stereo.disparity_offset_px = info->self_calibration->offset_px;
+  }
+  return CreateFrontend(options, calibration);
 }
 
 std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, SourceOutput output) {
@@ -162,8 +210,9 @@ std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, S
   if (calibration.T_b_c) info.T_b_c = *calibration.T_b_c;
   info.has_ground_truth = dataset->ground_truth() != nullptr;
   info.calibration = calibration;
-  auto frontend = output == SourceOutput::kImages ? nullptr : CreateFrontend(config, calibration);
   auto load = [dataset](size_t i) { return dataset->Load(i); };
+  auto frontend = output == SourceOutput::kImages ? nullptr
+                                                  : ImageFrontend(config, calibration, load, &info);
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
 
@@ -216,8 +265,9 @@ std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& confi
   }
   info.has_ground_truth = true;
   info.calibration = calibration;
-  auto frontend = output == SourceOutput::kImages ? nullptr : CreateFrontend(config, calibration);
   auto load = [sim](size_t i) { return ToDatasetFrame(sim->Render(i)); };
+  auto frontend = output == SourceOutput::kImages ? nullptr
+                                                  : ImageFrontend(config, calibration, load, &info);
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -123,6 +124,21 @@ Json TrajectoryMetrics(const std::vector<SE3>& reference, const std::vector<SE3>
   return m;
 }
 
+// metrics.json "self_calibration": the calibration pass's estimate.
+Json SelfCalibrationJson(const DisparityOffsetEstimate& e) {
+  Json j = Json::Object();
+  j.Set("success", e.success);
+  if (!e.success) j.Set("reason", e.reason);
+  j.Set("disparity_offset_px", e.offset_px);
+  j.Set("std_px", e.std_px);
+  j.Set("rounds", static_cast<unsigned long>(e.rounds));
+  j.Set("pairs", static_cast<unsigned long>(e.pairs_used));
+  j.Set("points", static_cast<unsigned long>(e.points_used));
+  j.Set("rms_at_zero_px", e.rms_at_zero_px);
+  j.Set("rms_at_offset_px", e.rms_at_offset_px);
+  return j;
+}
+
 RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& options) {
   // Everything that can fail on bad input happens before the folder exists.
   std::unique_ptr<FrameSource> source = OpenFrameSource(config, EstimatorInput(config));
@@ -137,6 +153,20 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   outputs.SetManifestField("dataset", info.name);
   outputs.SetManifestField("frames_total", static_cast<unsigned long>(info.frames));
   outputs.SetManifestField("estimator", ToString(config.estimator.kind));
+  if (info.self_calibration) {
+    const DisparityOffsetEstimate& e = *info.self_calibration;
+    outputs.SetManifestField("self_calibration", SelfCalibrationJson(e));
+    if (options.progress) {
+      std::ostringstream line;
+      line.precision(3);
+      if (e.success)
+        line << "self-calibration: disparity offset " << e.offset_px << " +- " << e.std_px
+             << " px (" << e.pairs_used << " frame pairs, " << e.points_used << " points)\n";
+      else
+        line << "self-calibration failed (" << e.reason << "); the calibration is used as given\n";
+      *options.progress << line.str();
+    }
+  }
   estimator->AddManifest(&outputs);
 
   ProgressBar progress(config.output.progress ? options.progress : nullptr,
@@ -230,6 +260,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   ms.Set("p90", Percentile(frame_ms, 0.9));
   metrics.Set("ms_per_frame", std::move(ms));
   metrics.Set("peak_rss_mb", PeakRssMb());
+  if (info.self_calibration) metrics.Set("self_calibration", SelfCalibrationJson(*info.self_calibration));
   outputs.WriteMetrics(metrics);
   if (config.output.map_ply && initialised) estimator->WriteMap(outputs.Path("map.ply"));
 

@@ -25,6 +25,7 @@ bool StereoMatcherOptions::IsValid(std::string* error) const {
   if (search_radius_px < 1) return fail("stereo.search_radius_px must be >= 1");
   if (!(pixel_sigma_px > 0)) return fail("stereo.pixel_sigma_px must be > 0");
   if (!(octave_scale_factor >= 1)) return fail("stereo.octave_scale_factor must be >= 1");
+  if (!std::isfinite(disparity_offset_px)) return fail("stereo.disparity_offset_px must be finite");
   return true;
 }
 
@@ -174,13 +175,14 @@ int StereoMatcher::Triangulate(const std::vector<StereoMatch>& matches, const Fe
   for (const auto& m : matches) {
     Feature& f = (*features)[m.left];
     const cv::KeyPoint& kp = left.keypoints[m.left];
-    const Eigen::Vector3d z(kp.pt.x, m.u_right, kp.pt.y);
+    const double u_right = m.u_right - options_.disparity_offset_px;
+    const Eigen::Vector3d z(kp.pt.x, u_right, kp.pt.y);
     Eigen::Matrix3d J;
     const Eigen::Vector3d p = rig_.Triangulate(z, &J);
     if (!(p.z() > 0) || !p.allFinite()) continue;
     const int octave = left.kind == DescriptorKind::kBinary ? std::max(kp.octave, 0) : 0;
     const double sigma = options_.pixel_sigma_px * std::pow(options_.octave_scale_factor, octave);
-    f.u_right = m.u_right;
+    f.u_right = u_right;
     f.p_c = p;
     f.cov_p_c = sigma * sigma * J * J.transpose();
     ++n;

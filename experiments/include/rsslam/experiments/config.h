@@ -32,6 +32,7 @@
 #include "rsslam/frontends/sim/feature_simulator.h"
 #include "rsslam/proposals/ekf_five_point.h"
 #include "rsslam/proposals/proposal_factory.h"
+#include "rsslam/proposals/stereo_self_calibration.h"
 
 namespace rsslam {
 
@@ -138,6 +139,10 @@ struct OutputConfig {
 struct ExperimentConfig {
   DatasetConfig dataset;
   FrontendOptions frontend;  // `sensor` follows dataset.sensor
+  // Stereo disparity offset estimated from the first `frames` frames before
+  // the run (stereo_self_calibration.h); it then replaces
+  // frontend.stereo.disparity_offset_px.
+  DisparityOffsetOptions self_calibration;
   EstimatorConfig estimator;
   SeedsConfig seeds;
   EvaluationConfig evaluation;
@@ -159,6 +164,7 @@ void BindSeedsConfig(Binder& b, SeedsConfig* seeds);
 void BindRpeOptions(Binder& b, RpeOptions* rpe);
 void BindEvaluationConfig(Binder& b, EvaluationConfig* evaluation);
 void BindOutputConfig(Binder& b, OutputConfig* output);
+void BindDisparityOffsetOptions(Binder& b, DisparityOffsetOptions* options);
 void BindExperimentConfig(Binder& b, ExperimentConfig* config);
 
 // Loads a config file (with its includes) over the defaults and validates

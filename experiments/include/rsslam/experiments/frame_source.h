@@ -37,6 +37,9 @@ struct SourceInfo {
   // The sensor's calibration (dataset.camera applied); empty for the
   // feature-level simulator.
   DatasetCalibration calibration;
+  // The calibration pass's answer, when self_calibration.frames > 0; its
+  // offset is in the frontend's options when it succeeded.
+  std::optional<DisparityOffsetEstimate> self_calibration;
 };
 
 struct SourceFrame {

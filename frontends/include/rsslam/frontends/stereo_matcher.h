@@ -34,13 +34,19 @@ struct StereoMatcherOptions {
   // octave o has scale_factor^o of it (SIFT: octave 0 assumed).
   double pixel_sigma_px = 1.0;
   double octave_scale_factor = 1.2;
+  // Added to every disparity before triangulation: the right camera's
+  // rectified principal point lies this many px right of the calibration's
+  // (Middlebury's doffs). Feature::u_right is the corrected column, so every
+  // stereo model downstream sees the corrected rig. rsslam run estimates it
+  // with self_calibration.frames > 0 (proposals/stereo_self_calibration.h).
+  double disparity_offset_px = 0.0;
 
   bool IsValid(std::string* error) const;
 };
 
 struct StereoMatch {
   int left = -1, right = -1;  // feature indices
-  double u_right = 0;         // refined right column, px
+  double u_right = 0;         // refined right column as measured (no disparity offset), px
   float distance = 0;         // descriptor distance
 };
 
@@ -63,8 +69,9 @@ class StereoMatcher {
                                  const cv::Mat& right_image, const FeatureSet& right,
                                  StereoReport* report = nullptr) const;
 
-  // Fills u_right, p_c and cov_p_c of (*features)[m.left] for each
-  // match (features index like `left.keypoints`); returns how many.
+  // Fills u_right (minus disparity_offset_px), p_c and cov_p_c of
+  // (*features)[m.left] for each match (features index like
+  // `left.keypoints`); returns how many.
   int Triangulate(const std::vector<StereoMatch>& matches, const FeatureSet& left,
                   std::vector<Feature>* features) const;
 

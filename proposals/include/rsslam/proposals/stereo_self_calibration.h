@@ -1,0 +1,80 @@
+// Self-calibration of a rectified stereo rig's disparity offset from the
+// images alone (no ground truth): d_true = d_measured + offset, i.e. the
+// right camera's rectified principal point is `offset` px right of the
+// calibration's (Middlebury's "doffs", cx_right - cx_left).
+//
+// Why: a constant disparity error gives a depth error of offset / d, so it
+// scales far points more than near ones and biases the metric scale of
+// stereo odometry. KITTI's published calibration of sequences 00-02 has
+// one of about 0.9 px (01: translation 14% too long; Kreso & Segvic,
+// VISAPP 2015, correct KITTI's calibration bias with ground-truth motion).
+//
+// How: an offset is observable because points at different depths must
+// agree on one motion. For every pair of consecutive frames, the 3-point
+// RANSAC (estimators.h) fixes the inliers (at offset 0, then again at each
+// round's estimate: inliers chosen at one offset favour it); the profile cost
+//   C(offset) = sum over pairs and inliers of min(e_fwd^2, t^2) + min(e_rev^2, t^2),
+// with both motions refined at that offset (e_fwd: points triangulated in
+// frame 1 reprojected into both cameras of frame 2; e_rev the other way, so
+// neither frame's depth noise is favoured), is minimised over the offset
+// (grid, then golden section). Its curvature gives the standard deviation.
+// A two-view bundle adjustment with the points as parameters was tried in
+// its place: as good in simulation, but on KITTI it put the offset 0.4 px
+// (01) and 0.19 px (06) below this one, far from what the ground-truth
+// motion asks for (the keypoints' own position errors then enter the depth).
+// In simulation (0.3 px noise, tests/stereo_self_calibration_test.cc) this
+// estimate is 0.016 px low whatever the offset.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rsslam/core/camera.h"
+
+namespace rsslam {
+
+struct DisparityOffsetOptions {
+  int frames = 0;                // frames of the calibration pass; 0: off (the rsslam run config)
+  double min_offset_px = -1.5;   // search range
+  double max_offset_px = 3.0;
+  double grid_step_px = 0.25;    // coarse grid before the golden section
+  double tolerance_px = 0.005;
+  // Points with a measured disparity below this are left out (in both
+  // frames), so that every offset of the range keeps them in front.
+  double min_disparity_px = 2.0;
+  double threshold_px = 2.8;     // inlier threshold of the RANSAC and the cost's truncation
+  int ransac_iterations = 500;
+  int refine_iterations = 10;    // Levenberg-Marquardt iterations of each motion refinement
+  int min_points = 10;           // a pair with fewer inliers is not used
+  int max_rounds = 6;            // inlier selection at the last estimate, then the profile again
+  uint64_t seed = 1;
+
+  bool IsValid(std::string* error) const;
+};
+
+// (uL, uR, v) of the same points in two consecutive frames, as measured
+// (no offset applied).
+struct StereoPointPairs {
+  std::vector<Eigen::Vector3d> z1, z2;
+};
+
+struct DisparityOffsetEstimate {
+  bool success = false;
+  std::string reason;        // why not, when !success
+  double offset_px = 0;
+  double std_px = 0;         // from the profile's curvature, residual scale estimated
+  bool at_range_edge = false;  // the minimum is on the search range's edge
+  int rounds = 0;            // of inlier selection and minimisation
+  int pairs_used = 0;
+  int points_used = 0;       // inliers over all pairs
+  double rms_at_zero_px = 0;    // per residual component, over the inliers
+  double rms_at_offset_px = 0;
+};
+
+DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPairs>& pairs,
+                                                const StereoRig& rig,
+                                                const DisparityOffsetOptions& options);
+
+}  // namespace rsslam

@@ -1,0 +1,96 @@
+// The stereo self-calibration pass of `rsslam run` (self_calibration.frames,
+// proposals/stereo_self_calibration.h): on the simulator's perfect rig it
+// finds no offset; on KITTI 01 it finds the offset that the published
+// calibration leaves, and the metric scale of the run comes right.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "rsslam/experiments/config.h"
+#include "rsslam/experiments/json.h"
+#include "rsslam/experiments/runner.h"
+#include "test_data.h"
+
+namespace rsslam {
+namespace {
+
+namespace fs = std::filesystem;
+using ::rsslam::testing::TempDir;
+using ::rsslam::testing::WriteText;
+
+Json RunAndReadMetrics(const std::string& config_text, const fs::path& out,
+                       const std::string& base_dir = ".") {
+  const ExperimentConfig config = ParseExperimentConfig(config_text, "run.yaml", base_dir);
+  RunOptions options;
+  options.out_dir = out.string();
+  options.handle_signals = false;
+  EXPECT_EQ(RunExperiment(config, options).status, RunStatus::kFinished);
+  return ReadJsonFile((out / "metrics.json").string());
+}
+
+double Number(const Json& j, const char* path) {
+  const Json* v = j.FindPath(path);
+  EXPECT_NE(v, nullptr) << path;
+  return v ? v->AsNumber() : NAN;
+}
+
+TEST(SelfCalibrationRun, RenderedStereoRigHasNoOffset) {
+  TempDir tmp;
+  WriteText(tmp.path() / "street.yaml",
+            "seed: 5\n"
+            "camera: {fx: 500, fy: 500, cx: 319.5, cy: 239.5, width: 640, height: 480, rate: 10}\n"
+            "stereo: {baseline: 0.54}\n"
+            "image_noise: {sigma: 1.0}\n"
+            "preset: {name: street_canyon, size: [160, 16, 12], texture: {kind: mixed, scale: 0.8, "
+            "texel_size: 0.03}}\n"
+            "trajectory: {profile: smooth, duration: 10, speed: 4.0, start: [-70, 0, 1.6], seed: 22}\n"
+            "frames: 25\n");
+  const std::string config = "dataset: {kind: sim, path: " + (tmp.path() / "street.yaml").string() +
+                             ", sensor: stereo}\n"
+                             "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 10}}\n"
+                             "self_calibration: {frames: 25}\n"
+                             "output: {progress: false}\n";
+  const Json m = RunAndReadMetrics(config, tmp.path() / "run");
+  ASSERT_NE(m.Find("self_calibration"), nullptr);
+  EXPECT_TRUE(m.FindPath("self_calibration.success")->AsBool());
+  const double offset = Number(m, "self_calibration.disparity_offset_px");
+  const double sd = Number(m, "self_calibration.std_px");
+  EXPECT_GT(sd, 0.0);
+  EXPECT_LT(std::abs(offset), std::max(4 * sd, 0.05)) << "std " << sd;
+  EXPECT_LT(std::abs(offset), 0.3);
+  EXPECT_GE(Number(m, "self_calibration.pairs"), 20);
+  const Json manifest = ReadJsonFile((tmp.path() / "run" / "manifest.json").string());
+  EXPECT_NE(manifest.FindPath("self_calibration.disparity_offset_px"), nullptr);
+}
+
+// KITTI 01 (highway, most points far): with the published calibration the
+// stereo odometry is about 14% too long; the pass finds an offset near
+// 0.9 px from the images alone, and the run's Sim(3) scale moves to 1.
+TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
+  RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
+  TempDir tmp;
+  const std::string base = "dataset: {kind: kitti, path: " + kitti.string() +
+                           ", sequence: \"01\", sensor: stereo, max_frames: 25}\n"
+                           "estimator: {proposal: rs_stereo_3pt_single, "
+                           "fastslam: {num_particles: 1}}\n"
+                           "output: {progress: false, map_ply: false}\n";
+  const Json plain = RunAndReadMetrics(base, tmp.path() / "plain");
+  const Json calibrated =
+      RunAndReadMetrics(base + "self_calibration: {frames: 25}\n", tmp.path() / "calibrated");
+  EXPECT_EQ(plain.Find("self_calibration"), nullptr);
+  ASSERT_TRUE(calibrated.FindPath("self_calibration.success")->AsBool());
+  const double offset = Number(calibrated, "self_calibration.disparity_offset_px");
+  EXPECT_GT(offset, 0.6);
+  EXPECT_LT(offset, 1.3);
+  EXPECT_LT(Number(calibrated, "self_calibration.std_px"), 0.1);
+  const double scale_plain = Number(plain, "ate_sim3.scale");
+  const double scale_calibrated = Number(calibrated, "ate_sim3.scale");
+  EXPECT_LT(scale_plain, 0.93) << "the published calibration's scale error is gone?";
+  EXPECT_LT(std::abs(scale_calibrated - 1), 0.5 * std::abs(scale_plain - 1));
+  EXPECT_LT(Number(calibrated, "ate_se3.rmse"), Number(plain, "ate_se3.rmse"));
+}
+
+}  // namespace
+}  // namespace rsslam

@@ -1,0 +1,132 @@
+// The disparity offset of a stereo rig recovered from tracked stereo points
+// alone (proposals/stereo_self_calibration.h).
+#include "rsslam/proposals/stereo_self_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "rsslam/core/se3.h"
+
+namespace rsslam {
+namespace {
+
+// KITTI's rig: f = 718 px, b = 0.54 m, 1241 x 376.
+StereoRig KittiLikeRig() {
+  StereoRig rig;
+  rig.left.fx = rig.left.fy = 718.856;
+  rig.left.cx = 607.19;
+  rig.left.cy = 185.22;
+  rig.left.width = 1241;
+  rig.left.height = 376;
+  rig.baseline = 0.537;
+  return rig;
+}
+
+// A car driving forward 1 m a frame with a slight turn past points 4-80 m
+// away; their measured (uL, uR, v) carry Gaussian noise and the right column
+// is `offset_px` left of the calibrated rig's (d_measured = d_true - offset).
+// depth_m > 0 puts every point of the first frame of each pair at that depth.
+std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, double sigma_px,
+                                        int pairs, uint64_t seed, double depth_m = 0) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::normal_distribution<double> noise(0, sigma_px);
+  std::vector<StereoPointPairs> out;
+  for (int k = 0; k < pairs; ++k) {
+    const SE3 T_1_2(ExpSO3(Eigen::Vector3d(0.002, 0.03 * u01(rng), 0.001)),
+                    Eigen::Vector3d(0.05, -0.02, 1.0));
+    StereoPointPairs pair;
+    while (pair.z1.size() < 200) {
+      const double z = depth_m > 0 ? depth_m : 4 + 76 * u01(rng) * u01(rng);
+      const double u = rig.left.width * u01(rng), v = rig.left.height * u01(rng);
+      const Eigen::Vector3d p_1((u - rig.left.cx) / rig.left.fx * z, (v - rig.left.cy) / rig.left.fy * z, z);
+      const Eigen::Vector3d p_2 = T_1_2.Inverse() * p_1;
+      if (p_2.z() < 2) continue;
+      Eigen::Vector3d z1 = rig.Project(p_1), z2 = rig.Project(p_2);
+      for (Eigen::Vector3d* m : {&z1, &z2}) {
+        *m += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+        m->y() += offset_px;
+      }
+      if (z2.x() < 0 || z2.x() >= rig.left.width || z2.z() < 0 || z2.z() >= rig.left.height) continue;
+      pair.z1.push_back(z1);
+      pair.z2.push_back(z2);
+    }
+    out.push_back(std::move(pair));
+  }
+  return out;
+}
+
+TEST(StereoSelfCalibration, RecoversTheDisparityOffsetOfADrive) {
+  const StereoRig rig = KittiLikeRig();
+  for (const double offset : {0.0, 0.7, -0.4}) {
+    const auto pairs = DrivePast(rig, offset, 0.3, 20, 3);
+    const DisparityOffsetEstimate e = EstimateDisparityOffset(pairs, rig, DisparityOffsetOptions());
+    ASSERT_TRUE(e.success) << e.reason;
+    EXPECT_NEAR(e.offset_px, offset, 0.05) << "std " << e.std_px;
+    // The formal std is honest to within a factor of a few.
+    EXPECT_LT(std::abs(e.offset_px - offset), 4 * e.std_px + 0.01);
+    EXPECT_GT(e.std_px, 0.0);
+    EXPECT_LT(e.std_px, 0.05);
+    EXPECT_EQ(e.pairs_used, 20);
+    EXPECT_GE(e.rounds, 2);  // the inliers were chosen again at the estimate
+    EXPECT_LE(e.rms_at_offset_px, e.rms_at_zero_px);
+  }
+}
+
+TEST(StereoSelfCalibration, OutliersDoNotMoveTheEstimate) {
+  const StereoRig rig = KittiLikeRig();
+  auto pairs = DrivePast(rig, 0.7, 0.3, 20, 4);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> shift(-40, 40);
+  for (auto& p : pairs)
+    for (size_t i = 0; i < p.z2.size(); i += 4) p.z2[i].x() += shift(rng), p.z2[i].z() += shift(rng);
+  const DisparityOffsetEstimate e = EstimateDisparityOffset(pairs, rig, DisparityOffsetOptions());
+  ASSERT_TRUE(e.success) << e.reason;
+  EXPECT_NEAR(e.offset_px, 0.7, 0.07);
+}
+
+// With every point at one depth an offset only rescales the scene and the
+// motion together, but for the disparity change between the frames: the
+// offset is barely observable, and the std must say so.
+TEST(StereoSelfCalibration, OneDepthLeavesTheOffsetPoorlyDetermined) {
+  const StereoRig rig = KittiLikeRig();
+  const DisparityOffsetEstimate spread =
+      EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 20, 6), rig, DisparityOffsetOptions());
+  const DisparityOffsetEstimate one =
+      EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 20, 6, 20.0), rig, DisparityOffsetOptions());
+  ASSERT_TRUE(spread.success) << spread.reason;
+  if (!one.success) return;  // also an honest answer (the minimum ran to the range's edge)
+  EXPECT_GT(one.std_px, 10 * spread.std_px);
+  EXPECT_LT(std::abs(one.offset_px - 0.7), 3 * one.std_px);
+}
+
+TEST(StereoSelfCalibration, NoTrackedPointsIsNoEstimate) {
+  const StereoRig rig = KittiLikeRig();
+  const DisparityOffsetEstimate e = EstimateDisparityOffset({}, rig, DisparityOffsetOptions());
+  EXPECT_FALSE(e.success);
+  EXPECT_NE(e.reason.find("no frame pair"), std::string::npos) << e.reason;
+  StereoPointPairs few;
+  few.z1.assign(5, Eigen::Vector3d(600, 590, 180));
+  few.z2 = few.z1;
+  EXPECT_FALSE(EstimateDisparityOffset({few}, rig, DisparityOffsetOptions()).success);
+}
+
+TEST(StereoSelfCalibration, OptionsAreChecked) {
+  std::string error;
+  EXPECT_TRUE(DisparityOffsetOptions().IsValid(&error)) << error;
+  DisparityOffsetOptions o;
+  o.frames = 1;
+  EXPECT_FALSE(o.IsValid(&error));
+  o = DisparityOffsetOptions();
+  o.min_offset_px = 2, o.max_offset_px = 1;
+  EXPECT_FALSE(o.IsValid(&error));
+  o = DisparityOffsetOptions();
+  o.min_offset_px = -3;  // min_disparity_px 2: points could fall behind the rig
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("min_disparity_px"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace rsslam
