@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -93,6 +94,46 @@ TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
   EXPECT_LT(Median(depth_err), 0.01);
   // Wrongly sized pair: an error, not a guess.
   EXPECT_THROW(matcher.Match(left, fl, right(cv::Rect(0, 0, 600, 480)), fr), std::invalid_argument);
+}
+
+// A rig whose right principal point is 0.8 px right of the calibration's:
+// the images show d - 0.8 px; with disparity_offset_px = 0.8 the features
+// carry the corrected right column and the true depth.
+TEST(StereoMatcher, DisparityOffsetCorrectsTheRightColumnAndTheDepth) {
+  const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
+  const cv::Mat left = Texture(640, 480, 5);
+  const double true_disparity = 12.3, offset = 0.8;
+  cv::Mat right;
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, true_disparity - offset, 0, 1, 0);
+  cv::warpAffine(left, right, M, left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REFLECT);
+  FeatureOptions fo;
+  fo.num_features = 800;
+  const auto extractor = FeatureExtractor::Create(fo);
+  const FeatureSet fl = extractor->Extract(left), fr = extractor->Extract(right);
+  StereoMatcherOptions plain_options, corrected_options;
+  corrected_options.disparity_offset_px = offset;
+  const StereoMatcher plain(plain_options, rig), corrected(corrected_options, rig);
+  const auto matches = corrected.Match(left, fl, right, fr);
+  ASSERT_GT(matches.size(), 0.5 * fl.size());
+  std::vector<Feature> a(fl.size()), b(fl.size());
+  plain.Triangulate(matches, fl, &a);
+  corrected.Triangulate(matches, fl, &b);
+  std::vector<double> plain_err, corrected_err;
+  const double depth = 500 * 0.5 / true_disparity;
+  for (const auto& m : matches) {
+    ASSERT_TRUE(a[m.left].p_c && b[m.left].p_c);
+    EXPECT_NEAR(b[m.left].u_right, a[m.left].u_right - offset, 1e-12);
+    EXPECT_NEAR(m.u_right, a[m.left].u_right, 1e-12);  // the match keeps the measured column
+    plain_err.push_back((a[m.left].p_c->z() - depth) / depth);
+    corrected_err.push_back((b[m.left].p_c->z() - depth) / depth);
+  }
+  EXPECT_NEAR(Median(plain_err), offset / (true_disparity - offset), 0.01);  // +7%
+  EXPECT_LT(std::abs(Median(corrected_err)), 0.01);
+  StereoMatcherOptions bad;
+  bad.disparity_offset_px = std::numeric_limits<double>::quiet_NaN();
+  std::string error;
+  EXPECT_FALSE(bad.IsValid(&error));
 }
 
 TEST(StereoMatcher, NoFeaturesNoMatches) {

@@ -26,7 +26,7 @@ StereoRig KittiLikeRig() {
 
 // A car driving forward 1 m a frame with a slight turn past points 4-80 m
 // away; their measured (uL, uR, v) carry Gaussian noise and the right column
-// is `offset_px` left of the calibrated rig's (d_measured = d_true - offset).
+// is `offset_px` right of the calibrated rig's (d_measured = d_true - offset).
 // depth_m > 0 puts every point of the first frame of each pair at that depth.
 std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, double sigma_px,
                                         int pairs, uint64_t seed, double depth_m = 0) {
@@ -70,7 +70,7 @@ TEST(StereoSelfCalibration, RecoversTheDisparityOffsetOfADrive) {
     EXPECT_GT(e.std_px, 0.0);
     EXPECT_LT(e.std_px, 0.05);
     EXPECT_EQ(e.pairs_used, 20);
-    EXPECT_GE(e.rounds, 2);  // the inliers were chosen again at the estimate
+    EXPECT_TRUE(e.converged);  // the inliers chosen again at the estimate no longer move it
     EXPECT_LE(e.rms_at_offset_px, e.rms_at_zero_px);
   }
 }
@@ -97,9 +97,13 @@ TEST(StereoSelfCalibration, OneDepthLeavesTheOffsetPoorlyDetermined) {
   const DisparityOffsetEstimate one =
       EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 20, 6, 20.0), rig, DisparityOffsetOptions());
   ASSERT_TRUE(spread.success) << spread.reason;
-  if (!one.success) return;  // also an honest answer (the minimum ran to the range's edge)
   EXPECT_GT(one.std_px, 10 * spread.std_px);
-  EXPECT_LT(std::abs(one.offset_px - 0.7), 3 * one.std_px);
+  // Reported, not used: the std is above max_std_px (or the minimum ran to the range's edge).
+  EXPECT_FALSE(one.success);
+  EXPECT_FALSE(one.reason.empty());
+  if (!one.at_range_edge) {
+    EXPECT_LT(std::abs(one.offset_px - 0.7), 3 * one.std_px);
+  }
 }
 
 TEST(StereoSelfCalibration, NoTrackedPointsIsNoEstimate) {
@@ -126,6 +130,12 @@ TEST(StereoSelfCalibration, OptionsAreChecked) {
   o.min_offset_px = -3;  // min_disparity_px 2: points could fall behind the rig
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("min_disparity_px"), std::string::npos) << error;
+  o = DisparityOffsetOptions();
+  o.min_offset_px = 0.5, o.min_disparity_px = 0.05;  // offset 0 is still evaluated
+  EXPECT_FALSE(o.IsValid(&error));
+  o = DisparityOffsetOptions();
+  o.max_std_px = 0;
+  EXPECT_FALSE(o.IsValid(&error));
 }
 
 }  // namespace

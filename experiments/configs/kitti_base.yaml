@@ -9,7 +9,8 @@ dataset:
 # 0.9 px (01's translation comes out 14% too long without it); the pass
 # estimates it from the first 50 frames' images, no ground truth used
 # (proposals/stereo_self_calibration.h; metrics.json "self_calibration").
-# frames: 0 runs with the published calibration.
+# frames: 0 runs with the published calibration; a monocular run
+# (dataset.sensor: mono) needs frames: 0 too, as kitti_mono.sweep.yaml sets.
 self_calibration: {frames: 50}
 estimator:
   kind: fastslam

@@ -262,6 +262,7 @@ void BindDisparityOffsetOptions(Binder& b, DisparityOffsetOptions* o) {
   b.Field("refine_iterations", &o->refine_iterations);
   b.Field("min_points", &o->min_points, "inliers a frame pair needs to count");
   b.Field("max_rounds", &o->max_rounds, "rounds of inlier selection at the last estimate");
+  b.Field("max_std_px", &o->max_std_px, "a less precise estimate is reported, not used");
   b.Field("seed", &o->seed);
   b.CheckValid(o);
 }

@@ -23,7 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // The estimator's measurement model for a calibration. The depth range of
-// stereo follows from the disparities the stereo matcher accepts.
+// stereo follows from the disparities the stereo matcher accepts (after
+// its offset: StereoMatcher checks the corrected disparity).
 SensorModel SensorFor(SensorKind kind, const DatasetCalibration& calibration,
                       const FrontendOptions& frontend) {
   SensorModel model;
@@ -149,6 +150,7 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
   auto frontend = CreateFrontend(FrontendFor(config), calibration);
   std::vector<StereoPointPairs> pairs;
   std::unordered_map<int64_t, Eigen::Vector3d> previous;
+  // Never past the run's own frames (dataset.max_frames).
   const size_t n = std::min(frames, static_cast<size_t>(config.self_calibration.frames));
   for (size_t i = 0; i < n; ++i) {
     const FrameMeasurements m = frontend->Process(load(i));
@@ -167,7 +169,9 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
     if (!pair.z1.empty()) pairs.push_back(std::move(pair));
     previous = std::move(current);
   }
-  return EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
+  DisparityOffsetEstimate e = EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
+  e.frames = static_cast<int>(n);
+  return e;
 }
 
 // The frontend of an image source: with self_calibration.frames > 0, after

@@ -131,7 +131,9 @@ Json SelfCalibrationJson(const DisparityOffsetEstimate& e) {
   if (!e.success) j.Set("reason", e.reason);
   j.Set("disparity_offset_px", e.offset_px);
   j.Set("std_px", e.std_px);
+  j.Set("converged", e.converged);
   j.Set("rounds", static_cast<unsigned long>(e.rounds));
+  j.Set("frames", static_cast<unsigned long>(e.frames));
   j.Set("pairs", static_cast<unsigned long>(e.pairs_used));
   j.Set("points", static_cast<unsigned long>(e.points_used));
   j.Set("rms_at_zero_px", e.rms_at_zero_px);
@@ -156,7 +158,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   if (info.self_calibration) {
     const DisparityOffsetEstimate& e = *info.self_calibration;
     outputs.SetManifestField("self_calibration", SelfCalibrationJson(e));
-    if (options.progress) {
+    if (options.progress && config.output.progress) {
       std::ostringstream line;
       line.precision(3);
       if (e.success)

@@ -122,7 +122,10 @@ std::vector<StereoMatch> StereoMatcher::Match(const cv::Mat& left_image, const F
       // row only served to find it.
       m.u_right = right.keypoints[m.right].pt.x;
     }
-    const double disparity = left.keypoints[m.left].pt.x - m.u_right;
+    // The range holds for the corrected disparity, so that the estimator's
+    // depth range (fb / max_disparity_px .. fb / min_disparity_px) is the points'.
+    const double disparity =
+        left.keypoints[m.left].pt.x - (m.u_right - options_.disparity_offset_px);
     if (disparity < options_.min_disparity_px || disparity > options_.max_disparity_px) continue;
     ++rep.refined;
     out.push_back(m);

@@ -19,13 +19,16 @@ bool DisparityOffsetOptions::IsValid(std::string* error) const {
     return fail("self_calibration: min_offset_px < max_offset_px, both finite");
   if (!(grid_step_px > 0) || !(tolerance_px > 0))
     return fail("self_calibration: grid_step_px and tolerance_px must be positive");
-  if (!(min_disparity_px + min_offset_px > 0))
-    return fail("self_calibration: min_disparity_px + min_offset_px must be positive "
-                "(every offset of the range must keep the points in front)");
+  // Offsets from min(min_offset_px, 0) - 0.05 (the curvature's step) up
+  // are evaluated; every one must keep the points in front.
+  if (!(min_disparity_px + std::min(min_offset_px, 0.0) > 0.1))
+    return fail("self_calibration: min_disparity_px + min(min_offset_px, 0) must exceed 0.1 px "
+                "(every offset tried must keep the points in front)");
   if (!(threshold_px > 0)) return fail("self_calibration.threshold_px must be positive");
   if (ransac_iterations < 1 || refine_iterations < 1)
     return fail("self_calibration: ransac_iterations and refine_iterations must be >= 1");
   if (max_rounds < 1) return fail("self_calibration.max_rounds must be >= 1");
+  if (!(max_std_px > 0)) return fail("self_calibration.max_std_px must be positive");
   if (min_points < StereoThreePointEstimator::kMinNumSamples)
     return fail("self_calibration.min_points must be at least 3");
   return true;
@@ -124,8 +127,9 @@ double MinimiseProfile(const std::vector<CalibrationPair>& pairs, const StereoRi
     }
     reach = o.grid_step_px;
   }
-  *a = std::max(o.min_offset_px, centre - reach);
-  *b = std::min(o.max_offset_px, centre + reach);
+  const double lo = std::max(o.min_offset_px, centre - reach);
+  const double hi = std::min(o.max_offset_px, centre + reach);
+  *a = lo, *b = hi;
   const double g = 0.5 * (std::sqrt(5.0) - 1);
   double x1 = *b - g * (*b - *a), x2 = *a + g * (*b - *a), c1 = cost(x1), c2 = cost(x2);
   while (*b - *a > o.tolerance_px) {
@@ -135,7 +139,13 @@ double MinimiseProfile(const std::vector<CalibrationPair>& pairs, const StereoRi
       *a = x1, x1 = x2, c1 = c2, x2 = *a + g * (*b - *a), c2 = cost(x2);
     }
   }
-  return 0.5 * (*a + *b);
+  const double x = 0.5 * (*a + *b);
+  // A later round's minimum on its narrow bracket's edge (not the range's):
+  // the inliers moved it further; search the whole range again.
+  const bool on_edge = (x - lo < o.tolerance_px && lo > o.min_offset_px) ||
+                       (hi - x < o.tolerance_px && hi < o.max_offset_px);
+  if (!whole_range && on_edge) return MinimiseProfile(pairs, rig, o, true, x, a, b);
+  return x;
 }
 
 }  // namespace
@@ -177,7 +187,10 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
     }
     const double previous = estimate;
     estimate = MinimiseProfile(pairs, rig, o, e.rounds == 1, estimate, &a, &b);
-    if (e.rounds > 1 && std::abs(estimate - previous) < o.tolerance_px) break;
+    if (e.rounds > 1 && std::abs(estimate - previous) < o.tolerance_px) {
+      e.converged = true;
+      break;
+    }
   }
   e.rounds = std::min(e.rounds, o.max_rounds);
   e.pairs_used = static_cast<int>(pairs.size());
@@ -198,9 +211,17 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   const double curvature = (cost(e.offset_px + h) - 2 * c_min + cost(e.offset_px - h)) / (h * h);
   const double sigma2 = c_min / components;
   e.std_px = curvature > 0 ? std::sqrt(2.0 * sigma2 / (0.5 * curvature)) : HUGE_VAL;
-  e.success = !e.at_range_edge && curvature > 0;
-  if (e.at_range_edge) e.reason = "the minimum lies on the edge of the search range";
-  else if (!(curvature > 0)) e.reason = "the profile cost is flat (all points at one depth?)";
+  if (e.at_range_edge) {
+    e.reason = "the minimum lies on the edge of the search range";
+  } else if (!(curvature > 0)) {
+    e.reason = "the profile cost is flat (all points at one depth?)";
+  } else if (!e.converged) {
+    e.reason = "the estimate still moved after " + std::to_string(o.max_rounds) + " rounds";
+  } else if (!(e.std_px <= o.max_std_px)) {
+    e.reason = "std " + std::to_string(e.std_px) + " px above max_std_px (points at too few depths?)";
+  } else {
+    e.success = true;
+  }
   return e;
 }
 

@@ -37,7 +37,8 @@ struct StereoMatcherOptions {
   // Added to every disparity before triangulation: the right camera's
   // rectified principal point lies this many px right of the calibration's
   // (Middlebury's doffs). Feature::u_right is the corrected column, so every
-  // stereo model downstream sees the corrected rig. rsslam run estimates it
+  // stereo model downstream sees the corrected rig; the disparity range
+  // above applies to the corrected disparity. rsslam run estimates it
   // with self_calibration.frames > 0 (proposals/stereo_self_calibration.h).
   double disparity_offset_px = 0.0;
 

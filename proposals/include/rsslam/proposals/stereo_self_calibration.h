@@ -49,6 +49,9 @@ struct DisparityOffsetOptions {
   int refine_iterations = 10;    // Levenberg-Marquardt iterations of each motion refinement
   int min_points = 10;           // a pair with fewer inliers is not used
   int max_rounds = 6;            // inlier selection at the last estimate, then the profile again
+  // An estimate less precise than this is reported but not used (success
+  // false): a scene whose points lie at one depth barely constrains it.
+  double max_std_px = 0.15;
   uint64_t seed = 1;
 
   bool IsValid(std::string* error) const;
@@ -61,12 +64,14 @@ struct StereoPointPairs {
 };
 
 struct DisparityOffsetEstimate {
-  bool success = false;
+  bool success = false;      // converged, inside the range, std <= max_std_px
   std::string reason;        // why not, when !success
   double offset_px = 0;
   double std_px = 0;         // from the profile's curvature, residual scale estimated
   bool at_range_edge = false;  // the minimum is on the search range's edge
+  bool converged = false;    // the last round moved the estimate less than tolerance_px
   int rounds = 0;            // of inlier selection and minimisation
+  int frames = 0;            // frames the pass read (set by the caller that ran it)
   int pairs_used = 0;
   int points_used = 0;       // inliers over all pairs
   double rms_at_zero_px = 0;    // per residual component, over the inliers
