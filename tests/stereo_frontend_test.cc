@@ -48,19 +48,32 @@ TEST(StereoMatcher, OptionsDefaultsValid) {
   EXPECT_THROW(StereoMatcher(StereoMatcherOptions{}, bad_rig), std::invalid_argument);
 }
 
-TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
-  const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
-  const cv::Mat left = Texture(640, 480, 5);
-  const double disparity = 12.3;  // px: depth 500 * 0.5 / 12.3 = 20.3 m
-  cv::Mat right;
-  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, disparity, 0, 1, 0);
-  // right(x, y) = left(x + d, y)
-  cv::warpAffine(left, right, M, left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+// A textured 640x480 left image and its right image shifted by a constant
+// image disparity, right(x, y) = left(x + d, y), with their ORB features.
+struct ShiftedPair {
+  cv::Mat left, right;
+  FeatureSet fl, fr;
+};
+ShiftedPair MakeShiftedPair(double image_disparity) {
+  ShiftedPair p;
+  p.left = Texture(640, 480, 5);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, image_disparity, 0, 1, 0);
+  cv::warpAffine(p.left, p.right, M, p.left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                  cv::BORDER_REFLECT);
   FeatureOptions fo;
   fo.num_features = 800;
   const auto extractor = FeatureExtractor::Create(fo);
-  const FeatureSet fl = extractor->Extract(left), fr = extractor->Extract(right);
+  p.fl = extractor->Extract(p.left);
+  p.fr = extractor->Extract(p.right);
+  return p;
+}
+
+TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
+  const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
+  const double disparity = 12.3;  // px: depth 500 * 0.5 / 12.3 = 20.3 m
+  const ShiftedPair pair = MakeShiftedPair(disparity);
+  const cv::Mat &left = pair.left, &right = pair.right;
+  const FeatureSet &fl = pair.fl, &fr = pair.fr;
   StereoMatcher matcher(StereoMatcherOptions{}, rig);
   StereoReport report;
   const auto matches = matcher.Match(left, fl, right, fr, &report);
@@ -101,20 +114,13 @@ TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
 // carry the corrected right column and the true depth.
 TEST(StereoMatcher, DisparityOffsetCorrectsTheRightColumnAndTheDepth) {
   const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
-  const cv::Mat left = Texture(640, 480, 5);
   const double true_disparity = 12.3, offset = 0.8;
-  cv::Mat right;
-  const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, true_disparity - offset, 0, 1, 0);
-  cv::warpAffine(left, right, M, left.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                 cv::BORDER_REFLECT);
-  FeatureOptions fo;
-  fo.num_features = 800;
-  const auto extractor = FeatureExtractor::Create(fo);
-  const FeatureSet fl = extractor->Extract(left), fr = extractor->Extract(right);
+  const ShiftedPair pair = MakeShiftedPair(true_disparity - offset);
+  const FeatureSet& fl = pair.fl;
   StereoMatcherOptions plain_options, corrected_options;
   corrected_options.disparity_offset_px = offset;
   const StereoMatcher plain(plain_options, rig), corrected(corrected_options, rig);
-  const auto matches = corrected.Match(left, fl, right, fr);
+  const auto matches = corrected.Match(pair.left, fl, pair.right, pair.fr);
   ASSERT_GT(matches.size(), 0.5 * fl.size());
   std::vector<Feature> a(fl.size()), b(fl.size());
   plain.Triangulate(matches, fl, &a);

@@ -13,16 +13,7 @@ namespace rsslam {
 namespace {
 
 // KITTI's rig: f = 718 px, b = 0.54 m, 1241 x 376.
-StereoRig KittiLikeRig() {
-  StereoRig rig;
-  rig.left.fx = rig.left.fy = 718.856;
-  rig.left.cx = 607.19;
-  rig.left.cy = 185.22;
-  rig.left.width = 1241;
-  rig.left.height = 376;
-  rig.baseline = 0.537;
-  return rig;
-}
+StereoRig KittiLikeRig() { return StereoRig{{718.856, 718.856, 607.19, 185.22, 1241, 376}, 0.537}; }
 
 // A car driving forward 1 m a frame with a slight turn past points 4-80 m
 // away; their measured (uL, uR, v) carry Gaussian noise and the right column
