@@ -45,7 +45,8 @@ TEST(SelfCalibrationRun, RenderedStereoRigHasNoOffset) {
             "image_noise: {sigma: 1.0}\n"
             "preset: {name: street_canyon, size: [160, 16, 12], texture: {kind: mixed, scale: 0.8, "
             "texel_size: 0.03}}\n"
-            "trajectory: {profile: smooth, duration: 10, speed: 4.0, start: [-70, 0, 1.6], seed: 22}\n"
+            "trajectory: {profile: smooth, duration: 10, speed: 4.0, start: [-70, 0, 1.6], "
+            "seed: 22}\n"
             "frames: 25\n");
   const std::string config = "dataset: {kind: sim, path: " + (tmp.path() / "street.yaml").string() +
                              ", sensor: stereo}\n"

@@ -32,7 +32,8 @@ std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, 
     while (pair.z1.size() < 200) {
       const double z = depth_m > 0 ? depth_m : 4 + 76 * u01(rng) * u01(rng);
       const double u = rig.left.width * u01(rng), v = rig.left.height * u01(rng);
-      const Eigen::Vector3d p_1((u - rig.left.cx) / rig.left.fx * z, (v - rig.left.cy) / rig.left.fy * z, z);
+      const Eigen::Vector3d p_1((u - rig.left.cx) / rig.left.fx * z,
+                                (v - rig.left.cy) / rig.left.fy * z, z);
       const Eigen::Vector3d p_2 = T_1_2.Inverse() * p_1;
       if (p_2.z() < 2) continue;
       Eigen::Vector3d z1 = rig.Project(p_1), z2 = rig.Project(p_2);
@@ -40,7 +41,7 @@ std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, 
         *m += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
         m->y() += offset_px;
       }
-      if (z2.x() < 0 || z2.x() >= rig.left.width || z2.z() < 0 || z2.z() >= rig.left.height) continue;
+      if (!rig.left.InImage(Eigen::Vector2d(z2.x(), z2.z()))) continue;
       pair.z1.push_back(z1);
       pair.z2.push_back(z2);
     }
@@ -72,7 +73,10 @@ TEST(StereoSelfCalibration, OutliersDoNotMoveTheEstimate) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> shift(-40, 40);
   for (auto& p : pairs)
-    for (size_t i = 0; i < p.z2.size(); i += 4) p.z2[i].x() += shift(rng), p.z2[i].z() += shift(rng);
+    for (size_t i = 0; i < p.z2.size(); i += 4) {
+      p.z2[i].x() += shift(rng);
+      p.z2[i].z() += shift(rng);
+    }
   const DisparityOffsetEstimate e = EstimateDisparityOffset(pairs, rig, DisparityOffsetOptions());
   ASSERT_TRUE(e.success) << e.reason;
   EXPECT_NEAR(e.offset_px, 0.7, 0.07);

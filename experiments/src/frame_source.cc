@@ -169,7 +169,8 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
     if (!pair.z1.empty()) pairs.push_back(std::move(pair));
     previous = std::move(current);
   }
-  DisparityOffsetEstimate e = EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
+  DisparityOffsetEstimate e =
+      EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
   e.frames = static_cast<int>(n);
   return e;
 }

@@ -262,7 +262,8 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   ms.Set("p90", Percentile(frame_ms, 0.9));
   metrics.Set("ms_per_frame", std::move(ms));
   metrics.Set("peak_rss_mb", PeakRssMb());
-  if (info.self_calibration) metrics.Set("self_calibration", SelfCalibrationJson(*info.self_calibration));
+  if (info.self_calibration)
+    metrics.Set("self_calibration", SelfCalibrationJson(*info.self_calibration));
   outputs.WriteMetrics(metrics);
   if (config.output.map_ply && initialised) estimator->WriteMap(outputs.Path("map.ply"));
 

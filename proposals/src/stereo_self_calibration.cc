@@ -15,7 +15,8 @@ bool DisparityOffsetOptions::IsValid(std::string* error) const {
   };
   if (frames < 0) return fail("self_calibration.frames must be >= 0 (0: off)");
   if (frames == 1) return fail("self_calibration.frames must be 0 (off) or at least 2");
-  if (!(std::isfinite(min_offset_px) && std::isfinite(max_offset_px) && min_offset_px < max_offset_px))
+  if (!(std::isfinite(min_offset_px) && std::isfinite(max_offset_px) &&
+        min_offset_px < max_offset_px))
     return fail("self_calibration: min_offset_px < max_offset_px, both finite");
   if (!(grid_step_px > 0) || !(tolerance_px > 0))
     return fail("self_calibration: grid_step_px and tolerance_px must be positive");
@@ -36,7 +37,7 @@ bool DisparityOffsetOptions::IsValid(std::string* error) const {
 
 namespace {
 
-// One frame pair: its usable points and the offset-0 RANSAC's answer.
+// One frame pair: its usable points and the RANSAC's answer at the round's offset.
 struct CalibrationPair {
   std::vector<Eigen::Vector3d> z1, z2;
   std::vector<int> inliers;
@@ -50,7 +51,8 @@ std::vector<Eigen::Vector3d> Shifted(const std::vector<Eigen::Vector3d>& z, doub
   return out;
 }
 
-std::vector<Eigen::Vector3d> TriangulateAll(const StereoRig& rig, const std::vector<Eigen::Vector3d>& z) {
+std::vector<Eigen::Vector3d> TriangulateAll(const StereoRig& rig,
+                                            const std::vector<Eigen::Vector3d>& z) {
   std::vector<Eigen::Vector3d> p;
   p.reserve(z.size());
   for (const auto& x : z) p.push_back(rig.Triangulate(x));
@@ -59,7 +61,8 @@ std::vector<Eigen::Vector3d> TriangulateAll(const StereoRig& rig, const std::vec
 
 // Truncated reprojection cost of `inliers` after refining the motion at
 // this offset, the points triangulated in the first frame held fixed.
-double DirectionCost(const std::vector<Eigen::Vector3d>& p_from, const std::vector<Eigen::Vector3d>& p_to,
+double DirectionCost(const std::vector<Eigen::Vector3d>& p_from,
+                     const std::vector<Eigen::Vector3d>& p_to,
                      const std::vector<Eigen::Vector3d>& z_to, const std::vector<int>& inliers,
                      SE3 T, const StereoRig& rig, const DisparityOffsetOptions& o) {
   const StereoThreePointEstimator estimator(&p_from, &p_to, &z_to, rig);
@@ -218,7 +221,8 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   } else if (!e.converged) {
     e.reason = "the estimate still moved after " + std::to_string(o.max_rounds) + " rounds";
   } else if (!(e.std_px <= o.max_std_px)) {
-    e.reason = "std " + std::to_string(e.std_px) + " px above max_std_px (points at too few depths?)";
+    e.reason = "std " + std::to_string(e.std_px) +
+               " px above max_std_px (points at too few depths?)";
   } else {
     e.success = true;
   }
