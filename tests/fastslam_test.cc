@@ -190,13 +190,16 @@ TEST(FastSlam, StereoFastSlam2NeesInsideTheChiSquareBandOver30Frames) {
 // prunes the paths, so the cloud keeps only the last few frames' spread
 // while the error drifts on (Bailey, Nieto, Nebot, "Consistency of the
 // FastSLAM algorithm", ICRA 2006: FastSLAM 2.0 too). More particles keep
-// more of the spread. Disabled for its cost (about N / 2 s on 2 cores):
-//   RSSLAM_NEES_PARTICLES=3000 build/tests/fastslam_test
-//       --gtest_also_run_disabled_tests --gtest_filter='*Over500Frames'
-// Measured mean NEES: 830 at N = 100, 246 at 300, 41 at 1000.
+// more of the spread. N = 3000 by default; disabled for its cost (about
+// N / 2 s on 2 cores; RSSLAM_NEES_PARTICLES sets another N):
+//   build/tests/fastslam_test --gtest_also_run_disabled_tests
+//       --gtest_filter='*Over500Frames'
+// Measured mean NEES: 830 at N = 100, 246 at 300, 41 at 1000 (all over
+// the band), 8.8 at 3000 (inside; ATE 1.1 cm over 37 m, 39 min with a
+// sweep beside it).
 TEST(FastSlam, DISABLED_StereoNeesInsideTheChiSquareBandOver500Frames) {
   const char* env = std::getenv("RSSLAM_NEES_PARTICLES");
-  const int particles = env ? std::atoi(env) : 100;
+  const int particles = env ? std::atoi(env) : 3000;
   ASSERT_GT(particles, 0) << "RSSLAM_NEES_PARTICLES=" << env;
   const NeesRun r = RunFastSlam2Nees(500, particles, 1);
   std::cout << "N = " << particles << ": mean NEES " << r.mean_nees << ", ATE " << r.ate
