@@ -5,7 +5,7 @@ dataset:
   path: ../shared/data/kitti_odometry
   sequence: "06"
   sensor: stereo
-# The published rectification of 00-02 leaves a disparity offset of about
+# The published rectification of 01 leaves a disparity offset of about
 # 0.9 px (01's translation comes out 14% too long without it); the pass
 # estimates it from the first 50 frames' images, no ground truth used
 # (proposals/stereo_self_calibration.h; metrics.json "self_calibration").
