@@ -5,7 +5,7 @@
 //
 // Why: a constant disparity error gives a depth error of offset / d, so it
 // scales far points more than near ones and biases the metric scale of
-// stereo odometry. KITTI's published calibration of sequences 00-02 has
+// stereo odometry. KITTI's published calibration of sequence 01 has
 // one of about 0.9 px (01: translation 14% too long; Kreso & Segvic,
 // VISAPP 2015, correct KITTI's calibration bias with ground-truth motion).
 //
