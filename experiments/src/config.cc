@@ -320,7 +320,8 @@ void BindExperimentConfig(Binder& b, ExperimentConfig* c) {
     if (c->self_calibration.frames > 0) {
       if (sensor != SensorKind::kStereo) {
         *error = std::string("self_calibration.frames: the disparity offset is a stereo rig's; "
-                             "dataset.sensor is ") + ToString(sensor);
+                             "dataset.sensor is ") + ToString(sensor) +
+                 " (set self_calibration.frames: 0)";
         return false;
       }
       if (c->dataset.kind == DatasetSource::kSim && !c->dataset.sim.render) {
