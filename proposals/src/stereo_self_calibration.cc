@@ -115,11 +115,9 @@ std::vector<CalibrationPair> SelectInliers(const std::vector<StereoPointPairs>& 
 
 // The profile's minimum: the first round over the whole range (grid, then
 // golden section around the best grid point), later rounds by golden
-// section within two grid steps of the last estimate. [*a, *b] is the
-// final bracket.
+// section within two grid steps of the last estimate.
 double MinimiseProfile(const std::vector<CalibrationPair>& pairs, const StereoRig& rig,
-                       const DisparityOffsetOptions& o, bool whole_range, double last,
-                       double* a, double* b) {
+                       const DisparityOffsetOptions& o, bool whole_range, double last) {
   auto cost = [&](double offset) { return ProfileCost(pairs, rig, o, offset); };
   double centre = last, reach = 2 * o.grid_step_px;
   if (whole_range) {
@@ -132,22 +130,22 @@ double MinimiseProfile(const std::vector<CalibrationPair>& pairs, const StereoRi
   }
   const double lo = std::max(o.min_offset_px, centre - reach);
   const double hi = std::min(o.max_offset_px, centre + reach);
-  *a = lo, *b = hi;
+  double a = lo, b = hi;
   const double g = 0.5 * (std::sqrt(5.0) - 1);
-  double x1 = *b - g * (*b - *a), x2 = *a + g * (*b - *a), c1 = cost(x1), c2 = cost(x2);
-  while (*b - *a > o.tolerance_px) {
+  double x1 = b - g * (b - a), x2 = a + g * (b - a), c1 = cost(x1), c2 = cost(x2);
+  while (b - a > o.tolerance_px) {
     if (c1 < c2) {
-      *b = x2, x2 = x1, c2 = c1, x1 = *b - g * (*b - *a), c1 = cost(x1);
+      b = x2, x2 = x1, c2 = c1, x1 = b - g * (b - a), c1 = cost(x1);
     } else {
-      *a = x1, x1 = x2, c1 = c2, x2 = *a + g * (*b - *a), c2 = cost(x2);
+      a = x1, x1 = x2, c1 = c2, x2 = a + g * (b - a), c2 = cost(x2);
     }
   }
-  const double x = 0.5 * (*a + *b);
+  const double x = 0.5 * (a + b);
   // A later round's minimum on its narrow bracket's edge (not the range's):
   // the inliers moved it further; search the whole range again.
   const bool on_edge = (x - lo < o.tolerance_px && lo > o.min_offset_px) ||
                        (hi - x < o.tolerance_px && hi < o.max_offset_px);
-  if (!whole_range && on_edge) return MinimiseProfile(pairs, rig, o, true, x, a, b);
+  if (!whole_range && on_edge) return MinimiseProfile(pairs, rig, o, true, x);
   return x;
 }
 
@@ -180,7 +178,7 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   // hides the true offset's misfit stays in): each round chooses them again
   // at the last estimate, until it moves less than the tolerance.
   std::vector<CalibrationPair> pairs;
-  double a = o.min_offset_px, b = o.max_offset_px, estimate = 0;
+  double estimate = 0;
   for (e.rounds = 1; e.rounds <= o.max_rounds; ++e.rounds) {
     pairs = SelectInliers(usable, rig, o, estimate);
     if (pairs.empty()) {
@@ -189,7 +187,7 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
       return e;
     }
     const double previous = estimate;
-    estimate = MinimiseProfile(pairs, rig, o, e.rounds == 1, estimate, &a, &b);
+    estimate = MinimiseProfile(pairs, rig, o, e.rounds == 1, estimate);
     if (e.rounds > 1 && std::abs(estimate - previous) < o.tolerance_px) {
       e.converged = true;
       break;
