@@ -52,6 +52,39 @@ TEST(HypothesisCovariance, MonocularFivePointMatchesMonteCarlo) {
   EXPECT_NEAR(nees / 5.0, 1.0, 0.25);  // consistency: E[e^T P^-1 e] = dof
 }
 
+// The 5-point refinement's analytic normal equations against forward
+// differences of the public Sampson residual, away from the optimum (where
+// every term of the derivative matters): the covariances sigma^2 (J^T J)^-1
+// agree to what the differences resolve.
+TEST(HypothesisCovariance, FivePointAnalyticJacobianMatchesForwardDifferences) {
+  const SE3 T_1_2 = testing::TestMotion();
+  const auto pair = testing::MakeSyntheticPair(T_1_2, 100, 0.0, 1.0, 9, 77);
+  const FivePointEstimator est(&pair.f_1, &pair.f_2, 500.0);
+  std::vector<int> all(pair.f_1.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  RelativePose m;
+  m.R_1_2 = T_1_2.rotation() * ExpSO3(Eigen::Vector3d(0.01, -0.02, 0.015));
+  m.t_1_2 = (T_1_2.translation().normalized() + Eigen::Vector3d(0.05, -0.03, 0.02)).normalized();
+  Eigen::MatrixXd analytic;
+  RelativePose at = m;
+  ASSERT_TRUE(est.Refine(all, 1.0, 0, &at, &analytic));  // no step: the covariance at m
+
+  const Eigen::Matrix<double, 3, 2> B = TangentBasisS2(m.t_1_2);
+  LeastSquaresProblem numeric;
+  numeric.dim = 5;
+  numeric.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    const Eigen::Matrix3d R = m.R_1_2 * ExpSO3(d.tail<3>());
+    const Eigen::Vector3d t = (m.t_1_2 + B * d.head<2>()).normalized();
+    r->resize(all.size());
+    for (size_t k = 0; k < all.size(); ++k) (*r)[k] = est.SampsonResidual(Hat(t) * R, all[k]);
+  };
+  numeric.apply = [](const Eigen::VectorXd&) {};
+  Eigen::MatrixXd differences;
+  ASSERT_TRUE(SolveLeastSquares(numeric, 0, 1.0, &differences).success);
+  EXPECT_LT((analytic - differences).norm(), 1e-4 * differences.norm())
+      << "analytic\n" << analytic << "\nforward differences\n" << differences;
+}
+
 TEST(HypothesisCovariance, P3PMatchesMonteCarlo) {
   const PinholeCamera cam = testing::TestCamera();
   const SE3 T_w_c(ExpSO3(Eigen::Vector3d(0.1, -0.2, 0.05)), Eigen::Vector3d(0.5, -0.3, 1.0));

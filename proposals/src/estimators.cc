@@ -26,17 +26,18 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * kRadToDeg;
 }
 
-// Depths (d1, d2) with d1 f1 = d2 R f2 + t in least squares; false when the
-// rays are parallel.
+// Depths (d1, d2) with d1 f1 = d2 R f2 + t in least squares, in units of |f1|
+// and |R f2| (the signs are what the cheirality tests need, so no square root);
+// false when the rays are parallel.
 bool TriangulateDepths(const Eigen::Vector3d& f1, const Eigen::Vector3d& Rf2,
                        const Eigen::Vector3d& t, double* d1, double* d2) {
-  const double ab = -f1.dot(Rf2) / (f1.norm() * Rf2.norm());
-  const Eigen::Vector3d a = f1.normalized(), b = -Rf2.normalized();
-  const double det = 1.0 - ab * ab;
-  if (det < 1e-12) return false;
-  const double at = a.dot(t), bt = b.dot(t);
-  *d1 = (at - ab * bt) / det;
-  *d2 = (bt - ab * at) / det;
+  // Normal equations of [f1, -Rf2] (d1, d2)^T = t.
+  const double aa = f1.squaredNorm(), bb = Rf2.squaredNorm(), ab = f1.dot(Rf2);
+  const double det = aa * bb - ab * ab;
+  if (!(det >= 1e-12 * aa * bb)) return false;
+  const double at = f1.dot(t), bt = Rf2.dot(t);
+  *d1 = (bb * at - ab * bt) / det;
+  *d2 = (ab * at - aa * bt) / det;
   return true;
 }
 
@@ -74,6 +75,8 @@ FivePointEstimator::FivePointEstimator(const std::vector<Eigen::Vector3d>* beari
     : f1_(bearings_1), f2_(bearings_2), focal_px_(focal_px), solver_(solver),
       check_cheirality_(check_cheirality) {
   assert(f1_->size() == f2_->size() && focal_px > 0);
+  const double tan_one_px = std::tan(1.0 / focal_px);
+  tan2_one_px_ = tan_one_px * tan_one_px;
   x1_.resize(f1_->size());
   x2_.resize(f2_->size());
   for (size_t i = 0; i < f1_->size(); ++i) {
@@ -159,22 +162,31 @@ double FivePointEstimator::SquaredError(const Model& m, int i) const {
 void FivePointEstimator::SquaredErrors(const Model& m, double max_error,
                                        std::vector<double>* errors) const {
   const Eigen::Matrix3d E = m.Essential();
+  const double f2 = focal_px_ * focal_px_;
   const int n = NumData();
   errors->resize(n);
   for (int i = 0; i < n; ++i) {
-    const double r = SampsonResidual(E, i);
-    (*errors)[i] = r * r;
+    // The squared Sampson distance, f^2 num^2 / den: no square root.
+    const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
+    const Eigen::Vector3d Ex2 = E * x2, Etx1 = E.transpose() * x1;
+    const double num = x1.dot(Ex2);
+    const double den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+    double& e = (*errors)[i];
+    e = den > 0 ? f2 * num * num / den : kInf;
     // The cheirality test only where it can change the verdict.
-    if (check_cheirality_ && (*errors)[i] < max_error && !InFrontOrFar(m, i)) (*errors)[i] = kInf;
+    if (check_cheirality_ && e < max_error && !InFrontOrFar(m, i)) e = kInf;
   }
 }
 
 bool FivePointEstimator::InFrontOrFar(const Model& m, int i) const {
+  const Eigen::Vector3d& f1 = (*f1_)[i];
   const Eigen::Vector3d Rf2 = m.R_1_2 * (*f2_)[i];
-  // A point with under one pixel of parallax fits any translation direction.
-  if (AngleDeg((*f1_)[i], Rf2) < kRadToDeg / focal_px_) return true;
+  // A point with under one pixel of parallax (angle below 1/f rad) fits any
+  // translation direction: tan(angle) = |f1 x Rf2| / f1.Rf2 < tan(1/f).
+  const double c = f1.dot(Rf2);
+  if (c > 0 && f1.cross(Rf2).squaredNorm() < tan2_one_px_ * c * c) return true;
   double d1, d2;
-  return TriangulateDepths((*f1_)[i], Rf2, m.t_1_2, &d1, &d2) && d1 > 0 && d2 > 0;
+  return TriangulateDepths(f1, Rf2, m.t_1_2, &d1, &d2) && d1 > 0 && d2 > 0;
 }
 
 bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
@@ -204,6 +216,42 @@ bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px
     moved(d, &R, &t);
     R = OrthonormalRotation(R);
     B = TangentBasisS2(t);
+  };
+  // Analytic Jacobian of the Sampson residual r = f n / sqrt(D), n = x1^T E x2,
+  // D = |P u|^2 + |P v|^2 with u = E x2, v = E^T x1 and P keeping the first two
+  // entries: dr = f / sqrt(D) (dn - n / D (Pu.du + Pv.dv)). Along `moved`,
+  // dE/d(dt_j) = [b_j]x R and dE/d(dphi_k) = E [e_k]x, so every derivative is a
+  // triple product with b_j or e_k (written out below): no 3x3 product a row.
+  problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
+    Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
+    Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
+    Eigen::Matrix<double, 5, 1> J;
+    const Eigen::Matrix3d Rt = R.transpose();
+    for (int i : inliers) {
+      const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
+      const Eigen::Vector3d Rx2 = R * x2;
+      const Eigen::Vector3d u = t.cross(Rx2);        // E x2
+      const Eigen::Vector3d v = Rt * x1.cross(t);    // E^T x1
+      const double n = x1.dot(u);
+      const double D = u.head<2>().squaredNorm() + v.head<2>().squaredNorm();
+      if (!(D > 0)) continue;  // `residuals` sets such a residual to 0
+      const double s = std::sqrt(D);
+      const double r = focal_px_ * n / s;
+      if (!std::isfinite(r)) continue;
+      const double k = n / D, c = focal_px_ / s;
+      const Eigen::Vector3d Pu(u.x(), u.y(), 0.0), Pv(v.x(), v.y(), 0.0);
+      // Translation: dn = b.(R x2 x x1), Pu.du + Pv.dv = b.(R x2 x Pu + R Pv x x1).
+      const Eigen::Vector3d m_t = Rx2.cross(x1) - k * (Rx2.cross(Pu) + (R * Pv).cross(x1));
+      // Rotation: dn = e.(x2 x v), Pu.du = e.(x2 x E^T Pu), Pv.dv = (v1 v2, -v0 v2, 0)_k.
+      const Eigen::Vector3d a = Rt * Pu.cross(t);    // E^T Pu
+      const Eigen::Vector3d m_r =
+          x2.cross(v) - k * (x2.cross(a) + Eigen::Vector3d(v.y() * v.z(), -v.x() * v.z(), 0.0));
+      J << c * B.col(0).dot(m_t), c * B.col(1).dot(m_t), c * m_r;
+      H.noalias() += J * J.transpose();
+      g.noalias() += J * r;
+    }
+    *JtJ = H;
+    *Jtr = g;
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
   if (!R.allFinite() || !t.allFinite()) return false;

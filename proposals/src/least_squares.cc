@@ -24,6 +24,19 @@ void NumericJacobian(const LeastSquaresProblem& p, const Eigen::VectorXd& r0, Ei
   }
 }
 
+// J^T J and J^T r at the current model, r = residuals(0).
+void NormalEquations(const LeastSquaresProblem& p, const Eigen::VectorXd& r, Eigen::MatrixXd* H,
+                     Eigen::VectorXd* g) {
+  if (p.normal_equations) {
+    p.normal_equations(H, g);
+    return;
+  }
+  Eigen::MatrixXd J;
+  NumericJacobian(p, r, &J);
+  *H = J.transpose() * J;
+  *g = J.transpose() * r;
+}
+
 }  // namespace
 
 LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iterations,
@@ -34,16 +47,13 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
   p.residuals(zero, &r);
   double cost = 0.5 * r.squaredNorm();
   summary.initial_cost = cost;
-  Eigen::MatrixXd J;
   double lambda = -1;
   bool recompute = true;
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   for (int it = 0; it < max_iterations; ++it) {
     if (recompute) {
-      NumericJacobian(p, r, &J);
-      H = J.transpose() * J;
-      g = J.transpose() * r;
+      NormalEquations(p, r, &H, &g);
       if (lambda < 0) lambda = 1e-4 * std::max(1e-12, H.diagonal().maxCoeff());
       recompute = false;
     }
@@ -62,7 +72,8 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
       cost = new_cost;
       lambda = std::max(lambda / 10, 1e-12);
       recompute = true;
-      if (gain < 1e-10 * cost || step.norm() < 1e-10) break;  // converged for our purposes
+      // A relative decrease below 1e-6 moves the model far less than the image noise does.
+      if (gain < 1e-6 * cost || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
       if (lambda > 1e12) break;
@@ -71,8 +82,8 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
   summary.final_cost = cost;
   summary.success = true;
   if (covariance) {
-    NumericJacobian(p, r, &J);
-    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    Eigen::MatrixXd JtJ;
+    NormalEquations(p, r, &JtJ, &g);
     Eigen::FullPivLU<Eigen::MatrixXd> lu(JtJ);
     if (lu.rank() < p.dim) {
       summary.success = false;

@@ -67,6 +67,7 @@ class FivePointEstimator {
   const std::vector<Eigen::Vector3d>* f2_;
   std::vector<Eigen::Vector2d> x1_, x2_;  // normalised image points
   double focal_px_;
+  double tan2_one_px_;  // tan^2 of one pixel's angle, the parallax test
   FivePointSolver solver_;
   bool check_cheirality_;
 };

@@ -1,7 +1,8 @@
 // Small dense Levenberg-Marquardt over a model's tangent space, for refining a
 // RANSAC hypothesis on its inliers (a handful of parameters, hundreds of
 // residuals: Ceres' problem set-up would cost more than the solve). The
-// Jacobian is by central differences of the residual at model (+) delta.
+// Jacobian is by forward differences of the residual at model (+) delta, unless
+// the problem gives its normal equations analytically.
 // At the optimum, the first-order covariance of the parameters under
 // independent residual noise sigma is sigma^2 (J^T J)^-1 (Hartley & Zisserman,
 // 2nd ed., Result 5.10: the inverse Hessian of the Gauss-Newton cost).
@@ -18,6 +19,11 @@ struct LeastSquaresProblem {
   std::function<void(const Eigen::VectorXd& delta, Eigen::VectorXd* r)> residuals;
   // Moves the current model by delta (the (+) of the tangent space).
   std::function<void(const Eigen::VectorXd& delta)> apply;
+  // Optional: the Gauss-Newton terms at the current model (delta = 0) from an
+  // analytic Jacobian, JtJ = J^T J and Jtr = J^T r, for the same residuals as
+  // `residuals` (which still prices the trial steps). Unset: forward differences,
+  // dim + 1 residual evaluations a step.
+  std::function<void(Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr)> normal_equations;
 };
 
 struct LeastSquaresSummary {
