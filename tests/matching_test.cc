@@ -69,6 +69,44 @@ TEST(Matching, LshFindsPerturbedCopiesOfBinaryDescriptors) {
   }
 }
 
+// The linear binary index (popcnt kernels) against OpenCV's brute-force
+// Hamming distances: the k nearest by distance, ties to the lower index, also
+// for a width that is not a whole number of 64-bit words (AKAZE: 61 bytes).
+TEST(Matching, LinearBinaryIndexGivesTheExactKNearest) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (int width : {32, 61}) {
+    cv::Mat train(300, width, CV_8U), query(40, width, CV_8U);
+    for (cv::Mat* m : {&train, &query})
+      for (int r = 0; r < m->rows; ++r)
+        for (int c = 0; c < width; ++c) m->at<uchar>(r, c) = static_cast<uchar>(byte(rng));
+    // Exact copies (distance 0) and rows near one another create ties.
+    train.row(5).copyTo(train.row(17));
+    train.row(5).copyTo(query.row(0));
+    IndexOptions linear;
+    linear.type = IndexType::kLinear;
+    const auto index = DescriptorIndex::Create(train, DescriptorKind::kBinary, linear);
+    const int k = 4;
+    const auto knn = index->KnnSearch(query, k);
+    ASSERT_EQ(static_cast<int>(knn.size()), query.rows);
+    for (int q = 0; q < query.rows; ++q) {
+      std::vector<std::pair<float, int>> all;
+      for (int t = 0; t < train.rows; ++t)
+        all.push_back({static_cast<float>(cv::norm(query.row(q), train.row(t), cv::NORM_HAMMING)), t});
+      std::stable_sort(all.begin(), all.end(),
+                       [](const auto& a, const auto& b) { return a.first < b.first; });
+      ASSERT_EQ(static_cast<int>(knn[q].size()), k);
+      for (int j = 0; j < k; ++j) {
+        EXPECT_EQ(knn[q][j].index, all[j].second) << "width " << width << " query " << q;
+        EXPECT_EQ(knn[q][j].distance, all[j].first) << "width " << width << " query " << q;
+      }
+    }
+    EXPECT_EQ(knn[0][0].index, 5);  // the tie at distance 0 goes to the lower index
+    EXPECT_EQ(knn[0][1].index, 17);
+    EXPECT_EQ(knn[0][1].distance, 0.0f);
+  }
+}
+
 TEST(Matching, KdTreeMatchesFloatDescriptorsAndRatioTestDropsAmbiguousOnes) {
   std::mt19937 rng(2);
   std::normal_distribution<float> n(0, 1);

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <type_traits>
 #include <stdexcept>
 
 #include <flann/flann.hpp>
 #include <opencv2/core.hpp>
+
+#include "rsslam/core/hamming.h"
 
 namespace rsslam {
 
@@ -106,6 +109,57 @@ class FlannIndex : public DescriptorIndex {
   std::unique_ptr<flann::Index<Distance>> index_;
 };
 
+// Exact k nearest neighbours of binary rows by a linear scan with the
+// popcnt kernels of core/hamming.h. FLANN's linear index computes the same
+// distances with a bit-twiddling popcount (a generic x86-64 build has no popcnt
+// instruction) and was a quarter of a KITTI run's time. Ties: lower index first.
+class BinaryLinearIndex : public DescriptorIndex {
+ public:
+  explicit BinaryLinearIndex(const cv::Mat& descriptors)
+      : rows_(descriptors.rows), bytes_(descriptors.cols), words_((descriptors.cols + 7) / 8) {
+    data_.assign(size_t(rows_) * words_, 0);
+    for (int i = 0; i < rows_; ++i)
+      std::memcpy(data_.data() + size_t(i) * words_, descriptors.ptr(i), bytes_);
+  }
+
+  int size() const override { return rows_; }
+
+  std::vector<std::vector<Neighbor>> KnnSearch(const cv::Mat& queries, int k) const override {
+    std::vector<std::vector<Neighbor>> out(queries.rows);
+    if (rows_ == 0 || queries.rows == 0 || k <= 0) return out;
+    if (queries.cols != bytes_ || queries.type() != CV_8UC1)
+      throw std::invalid_argument("query descriptors differ in width or type from the index");
+    k = std::min(k, rows_);
+    std::vector<uint64_t> q(words_);
+    std::vector<uint32_t> d(rows_);
+    std::vector<Neighbor> best;
+    for (int i = 0; i < queries.rows; ++i) {
+      std::fill(q.begin(), q.end(), 0);
+      std::memcpy(q.data(), queries.ptr(i), bytes_);
+      HammingDistances(data_.data(), rows_, words_, q.data(), d.data());
+      // Insertion into the k best, nearest first: k is a handful.
+      best.clear();
+      for (int j = 0; j < rows_; ++j) {
+        const float dj = static_cast<float>(d[j]);
+        if (static_cast<int>(best.size()) == k && !(dj < best.back().distance)) continue;
+        if (static_cast<int>(best.size()) < k) best.push_back({j, dj});
+        int pos = static_cast<int>(best.size()) - 1;
+        while (pos > 0 && dj < best[pos - 1].distance) {
+          best[pos] = best[pos - 1];
+          --pos;
+        }
+        best[pos] = {j, dj};
+      }
+      out[i] = best;
+    }
+    return out;
+  }
+
+ private:
+  int rows_, bytes_, words_;
+  std::vector<uint64_t> data_;  // rows padded to whole 64-bit words
+};
+
 }  // namespace
 
 std::unique_ptr<DescriptorIndex> DescriptorIndex::Create(const cv::Mat& descriptors,
@@ -114,11 +168,12 @@ std::unique_ptr<DescriptorIndex> DescriptorIndex::Create(const cv::Mat& descript
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
   IndexType type = options.type;
-  // Binary: FLANN's exact linear index, not LSH. FLANN seeds its LSH tables
-  // from std::random_device (lsh_table.h), so runs on images could not be
+  // Binary: an exact linear scan, not LSH. FLANN seeds its LSH tables from
+  // std::random_device (lsh_table.h), so runs on images could not be
   // repeated bit for bit; and at a frontend's sizes (hundreds to a few
   // thousand descriptors) the exact scan measured faster (10.6 against
-  // 13.0 ms a frame, 500 ORB features, rendered stereo room).
+  // 13.0 ms a frame, 500 ORB features, rendered stereo room, with FLANN's
+  // own linear index; BinaryLinearIndex above is faster still).
   if (type == IndexType::kAuto)
     type = kind == DescriptorKind::kBinary ? IndexType::kLinear : IndexType::kKdTree;
   if (kind == DescriptorKind::kBinary) {
@@ -132,8 +187,7 @@ std::unique_ptr<DescriptorIndex> DescriptorIndex::Create(const cv::Mat& descript
           flann::LshIndexParams(options.lsh_tables, options.lsh_key_size, options.lsh_multi_probe),
           options.checks);
     }
-    return std::make_unique<FlannIndex<flann::Hamming<unsigned char>>>(
-        descriptors, flann::LinearIndexParams(), options.checks);
+    return std::make_unique<BinaryLinearIndex>(descriptors);
   }
   if (!descriptors.empty() && descriptors.type() != CV_32FC1)
     throw std::invalid_argument("float descriptors must be CV_32F rows");

@@ -56,73 +56,6 @@ DescriptorSet DescriptorSet::Subset(const std::vector<uint32_t>& indices) const 
   return out;
 }
 
-namespace {
-
-// Generic build: the compiler's popcount is a bit-twiddling sequence.
-int NearestBinaryGeneric(const uint64_t* rows, int n, const uint64_t* q, uint32_t* best_d) {
-  int best = 0;
-  uint32_t bd = std::numeric_limits<uint32_t>::max();
-  for (int i = 0; i < n; ++i, rows += 4) {
-    const uint32_t d = __builtin_popcountll(rows[0] ^ q[0]) + __builtin_popcountll(rows[1] ^ q[1]) +
-                       __builtin_popcountll(rows[2] ^ q[2]) + __builtin_popcountll(rows[3] ^ q[3]);
-    if (d < bd) { bd = d; best = i; }
-  }
-  *best_d = bd;
-  return best;
-}
-
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-#define RSSLAM_HAVE_POPCNT_DISPATCH 1
-// The same loop compiled for the popcnt instruction, used only where the CPU
-// reports it (no host-specific -march flag: the binary stays portable).
-__attribute__((target("popcnt"))) int NearestBinaryPopcnt(const uint64_t* rows, int n,
-                                                          const uint64_t* q, uint32_t* best_d) {
-  int best = 0;
-  uint32_t bd = std::numeric_limits<uint32_t>::max();
-  for (int i = 0; i < n; ++i, rows += 4) {
-    const uint32_t d = __builtin_popcountll(rows[0] ^ q[0]) + __builtin_popcountll(rows[1] ^ q[1]) +
-                       __builtin_popcountll(rows[2] ^ q[2]) + __builtin_popcountll(rows[3] ^ q[3]);
-    if (d < bd) { bd = d; best = i; }
-  }
-  *best_d = bd;
-  return best;
-}
-__attribute__((target("popcnt"))) uint32_t HammingPopcnt(const uint64_t* a, const uint64_t* b) {
-  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) +
-         __builtin_popcountll(a[2] ^ b[2]) + __builtin_popcountll(a[3] ^ b[3]);
-}
-#endif
-
-uint32_t HammingGeneric(const uint64_t* a, const uint64_t* b) {
-  return __builtin_popcountll(a[0] ^ b[0]) + __builtin_popcountll(a[1] ^ b[1]) +
-         __builtin_popcountll(a[2] ^ b[2]) + __builtin_popcountll(a[3] ^ b[3]);
-}
-
-using NearestFn = int (*)(const uint64_t*, int, const uint64_t*, uint32_t*);
-using HammingFn = uint32_t (*)(const uint64_t*, const uint64_t*);
-
-bool CpuHasPopcnt() {
-#ifdef RSSLAM_HAVE_POPCNT_DISPATCH
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("popcnt");
-#else
-  return false;
-#endif
-}
-
-const bool kPopcnt = CpuHasPopcnt();
-#ifdef RSSLAM_HAVE_POPCNT_DISPATCH
-const NearestFn kNearestBinary = kPopcnt ? NearestBinaryPopcnt : NearestBinaryGeneric;
-const HammingFn kHamming = kPopcnt ? HammingPopcnt : HammingGeneric;
-#else
-const NearestFn kNearestBinary = NearestBinaryGeneric;
-const HammingFn kHamming = HammingGeneric;
-#endif
-
-}  // namespace
-
-uint32_t HammingDistance256(const uint64_t* a, const uint64_t* b) { return kHamming(a, b); }
-
 float SquaredL2Distance128(const float* a, const float* b) {
   // Four partial sums: lets the compiler vectorise without -ffast-math.
   float s[4] = {0, 0, 0, 0};
@@ -144,7 +77,7 @@ int NearestRow(DescriptorType type, const uint64_t* rows, int n, const uint64_t*
                double* distance) {
   if (type == DescriptorType::kBinary256) {
     uint32_t d = 0;
-    const int best = kNearestBinary(rows, n, query, &d);
+    const int best = NearestHamming256(rows, n, query, &d);
     if (distance) *distance = d;
     return best;
   }

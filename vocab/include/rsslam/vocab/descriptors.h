@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "rsslam/core/hamming.h"  // HammingDistance256
+
 namespace rsslam {
 
 enum class DescriptorType { kBinary256, kFloat128 };
@@ -50,8 +52,6 @@ class DescriptorSet {
   std::vector<uint64_t> storage_;
 };
 
-// Hamming distance of two 256-bit rows (popcount over four 64-bit words).
-uint32_t HammingDistance256(const uint64_t* a, const uint64_t* b);
 // Squared L2 distance of two 128-float rows.
 float SquaredL2Distance128(const float* a, const float* b);
 // The distance used for `type`: Hamming bits, or squared L2.
@@ -59,8 +59,7 @@ double DescriptorDistance(DescriptorType type, const uint64_t* a, const uint64_t
 
 // Index in [0, n) of the row nearest to `query` among `n` rows stored
 // contiguously at `rows` (first on ties), and its distance (Hamming bits or
-// squared L2). Uses the CPU's popcount instruction when it has one (chosen at
-// run time: the build stays generic x86-64).
+// squared L2). Binary rows go through core/hamming.h (popcnt where the CPU has it).
 int NearestRow(DescriptorType type, const uint64_t* rows, int n, const uint64_t* query,
                double* distance = nullptr);
 
