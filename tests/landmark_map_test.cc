@@ -126,9 +126,10 @@ TEST(LandmarkMap, NodesAreFreedWhenNoVersionRefersToThem) {
   EXPECT_TRUE(weak.expired());
 }
 
-// ReplaceSorted gives the map that Set one key at a time gives, leaves the
-// old version alone, and creates only the union of the keys' paths.
-TEST(LandmarkMap, ReplaceSortedEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
+// SetSorted on keys in the map gives the map that Set one key at a time
+// gives, keeps the shape, leaves the old version alone, and creates only the
+// union of the keys' paths.
+TEST(LandmarkMap, SetSortedReplacingEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
   const int m = 100000;
   IntMap base;
   for (int k = 0; k < m; ++k) base.Set(k, k);
@@ -140,7 +141,7 @@ TEST(LandmarkMap, ReplaceSortedEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
   }
   sorted.emplace_back(99999, std::make_shared<const int>(7));  // and a far one
   one_by_one.Set(99999, 7);
-  batched.ReplaceSorted(sorted);
+  batched.SetSorted(sorted);
   ASSERT_TRUE(batched.CheckInvariants());
   EXPECT_EQ(batched.size(), base.size());
   EXPECT_EQ(batched.height(), base.height());
@@ -157,14 +158,66 @@ TEST(LandmarkMap, ReplaceSortedEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
   EXPECT_EQ(batch_new, IntMap::Memory({&base, &one_by_one}).unique_nodes - shared);
   // Bad input changes nothing.
   const IntMap before = batched;
-  std::vector<IntMap::Replacement> absent = {{5, std::make_shared<const int>(1)},
-                                             {m + 3, std::make_shared<const int>(1)}};
-  EXPECT_THROW(batched.ReplaceSorted(absent), std::logic_error);
   std::vector<IntMap::Replacement> unsorted = {{6, std::make_shared<const int>(1)},
                                                {5, std::make_shared<const int>(1)}};
-  EXPECT_THROW(batched.ReplaceSorted(unsorted), std::logic_error);
+  EXPECT_THROW(batched.SetSorted(unsorted), std::logic_error);
+  std::vector<IntMap::Replacement> twice = {{5, std::make_shared<const int>(1)},
+                                            {5, std::make_shared<const int>(2)}};
+  EXPECT_THROW(batched.SetSorted(twice), std::logic_error);
   EXPECT_EQ(batched.root(), before.root());
   EXPECT_EQ(*batched.Find(5), 5);
+}
+
+// FastSLAM's frame: new tracks (ids above every key) appended in one batch.
+// The result is a valid AVL tree with the keys of Set one by one, and the
+// batch allocates about the new nodes plus the rebalanced right spine.
+TEST(LandmarkMap, SetSortedAppendingBuildsABalancedTreeFromFewNewNodes) {
+  const int m = 100000, k = 400;
+  IntMap base;
+  for (int key = 0; key < m; ++key) base.Set(key, key);
+  IntMap batched = base, one_by_one = base;
+  std::vector<IntMap::Replacement> sorted;
+  for (int key = m; key < m + k; ++key) {
+    sorted.emplace_back(key, std::make_shared<const int>(-key));
+    one_by_one.Set(key, -key);
+  }
+  batched.SetSorted(sorted);
+  ASSERT_TRUE(batched.CheckInvariants());
+  EXPECT_EQ(batched.size(), base.size() + k);
+  EXPECT_EQ(batched.Keys(), one_by_one.Keys());
+  EXPECT_EQ(*batched.Find(m + 17), -(m + 17));
+  EXPECT_EQ(base.size(), size_t(m));
+  EXPECT_EQ(base.Find(m), nullptr);
+  const auto shared = IntMap::Memory({&base}).unique_nodes;
+  const size_t batch_new = IntMap::Memory({&base, &batched}).unique_nodes - shared;
+  std::cout << "[map numbers] " << k << " appended to 1e5 keys (height " << base.height()
+            << "): " << batch_new << " new nodes\n";
+  EXPECT_LT(batch_new, size_t(k) + 4 * static_cast<size_t>(base.height()));
+}
+
+// Random batches of insertions and replacements against std::map: the same
+// contents and a valid AVL tree after every batch, whatever the mix.
+TEST(LandmarkMap, SetSortedMatchesAReferenceMapOverRandomBatches) {
+  CounterRng rng(11, 0, 0, RngStream::kTest);
+  IntMap map;
+  std::map<int64_t, int> reference;
+  for (int round = 0; round < 200; ++round) {
+    std::map<int64_t, int> batch;
+    const int size = static_cast<int>(rng.Uniform() * 60);
+    const double spread = round % 3 == 0 ? 50.0 : 5000.0;  // clustered or spread keys
+    const double base_key = rng.Uniform() * 5000.0;
+    for (int i = 0; i < size; ++i)
+      batch[static_cast<int64_t>(base_key + rng.Uniform() * spread)] = round * 1000 + i;
+    std::vector<IntMap::Replacement> sorted;
+    for (const auto& [key, value] : batch) {
+      sorted.emplace_back(key, std::make_shared<const int>(value));
+      reference[key] = value;
+    }
+    map.SetSorted(sorted);
+    ASSERT_TRUE(map.CheckInvariants()) << "round " << round;
+    ASSERT_EQ(map.size(), reference.size()) << "round " << round;
+  }
+  for (const auto& [key, value] : reference) EXPECT_EQ(*map.Find(key), value);
 }
 
 }  // namespace

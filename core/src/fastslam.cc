@@ -270,8 +270,8 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   const int dim = sensor_.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
   LandmarkMap& map = particle.map;
-  // Updated landmarks are written back in one ReplaceSorted at the end (one
-  // pass over the union of their tree paths) unless a landmark id occurs
+  // New and updated landmarks are written back in one SetSorted at the end
+  // (one pass over the union of their tree paths) unless a landmark id occurs
   // twice this frame, when a later feature must see the earlier update.
   std::vector<LandmarkMap::Replacement> updated;
   if (batch_updates) updated.reserve(frame.features.size() + unobserved_active.size());
@@ -331,7 +331,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       l.last_observed_frame = frame.frame_index;
       l.num_observed = 1;
       l.num_predicted = 1;
-      map.Set(id, std::move(l));
+      store(id, std::move(l));
       ++result->created;
       continue;
     }
@@ -378,7 +378,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   }
   std::sort(updated.begin(), updated.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  map.ReplaceSorted(updated);
+  map.SetSorted(updated);
 }
 
 StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true) {

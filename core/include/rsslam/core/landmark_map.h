@@ -71,20 +71,25 @@ class PersistentMap {
     root_ = SetRec(root_, key, std::move(value), &inserted);
     if (inserted) ++size_;
   }
-  // Replaces the values of keys already in the map, all in one pass:
-  // `sorted` is ascending by key, without duplicates. The shape is unchanged
-  // and the new nodes are the union of the keys' root paths: k updates of
-  // nearby keys allocate about k + log M nodes where k calls of Set allocate
-  // k log M (most of them freed at once by the next call). This keeps
-  // FastSLAM's step time nearly flat in M: a frame's landmarks are mostly
-  // recent tracks, hence nearby ids. Throws std::logic_error, leaving the map
-  // unchanged, when a key is absent or the order is wrong.
+  // Inserts or replaces many values in one pass: `sorted` is ascending by
+  // key, without duplicates. The new nodes are about the union of the keys'
+  // root paths (AVL union by join: Blelloch, Ferizovic & Sun, "Just Join for
+  // Parallel Ordered Sets", SPAA 2016), so k updates or insertions of nearby
+  // keys allocate about k + log M nodes where k calls of Set allocate
+  // k log M (most of them freed at once by the next call). Replacing only
+  // keeps the shape. This keeps FastSLAM's step time nearly flat in M: a
+  // frame's landmarks are mostly recent tracks, hence nearby ids, and new
+  // tracks have the largest ids. Throws std::logic_error, leaving the map
+  // unchanged, when the order is wrong.
   using Replacement = std::pair<Key, std::shared_ptr<const V>>;
-  void ReplaceSorted(const std::vector<Replacement>& sorted) {
+  void SetSorted(const std::vector<Replacement>& sorted) {
     for (size_t i = 1; i < sorted.size(); ++i)
       if (!(sorted[i - 1].first < sorted[i].first))
-        throw std::logic_error("PersistentMap::ReplaceSorted: keys not strictly ascending");
-    if (!sorted.empty()) root_ = ReplaceRec(root_, sorted.data(), sorted.data() + sorted.size());
+        throw std::logic_error("PersistentMap::SetSorted: keys not strictly ascending");
+    if (sorted.empty()) return;
+    size_t inserted = 0;
+    root_ = SetSortedRec(root_, sorted.data(), sorted.data() + sorted.size(), &inserted);
+    size_ += inserted;
   }
   // Removes key; returns false when it was absent (then nothing is copied).
   bool Erase(Key key) {
@@ -183,16 +188,36 @@ class PersistentMap {
     if (n->key < key) return Balance(n->key, n->value, n->left, SetRec(n->right, key, std::move(value), inserted));
     return Make(key, std::move(value), n->left, n->right);  // replace: same shape
   }
-  static NodePtr ReplaceRec(const NodePtr& n, const Replacement* begin, const Replacement* end) {
+  // The tree of l, (key, value) and r, where every key of l is below key and
+  // every key of r above it, for AVL trees of any heights: down the taller
+  // tree's inner spine to a subtree of about the other's height, then
+  // rebalanced on the way up (each level is off by at most 2).
+  static NodePtr Join(const NodePtr& l, Key key, const std::shared_ptr<const V>& value,
+                      const NodePtr& r) {
+    const int hl = Height(l), hr = Height(r);
+    if (hl > hr + 1) return Balance(l->key, l->value, l->left, Join(l->right, key, value, r));
+    if (hr > hl + 1) return Balance(r->key, r->value, Join(l, key, value, r->left), r->right);
+    return Make(key, value, l, r);
+  }
+  // A balanced tree of a sorted batch.
+  static NodePtr Build(const Replacement* begin, const Replacement* end) {
+    if (begin == end) return nullptr;
+    const Replacement* mid = begin + (end - begin) / 2;
+    return Make(mid->first, mid->second, Build(begin, mid), Build(mid + 1, end));
+  }
+  static NodePtr SetSortedRec(const NodePtr& n, const Replacement* begin, const Replacement* end,
+                              size_t* inserted) {
     if (begin == end) return n;  // nothing below changes: share the subtree
-    if (!n) throw std::logic_error("PersistentMap::ReplaceSorted: a key is not in the map");
+    if (!n) {
+      *inserted += static_cast<size_t>(end - begin);
+      return Build(begin, end);
+    }
     const Replacement* mid = std::lower_bound(
         begin, end, n->key, [](const Replacement& r, Key key) { return r.first < key; });
     const bool here = mid != end && mid->first == n->key;
-    NodePtr left = ReplaceRec(n->left, begin, mid);
-    NodePtr right = ReplaceRec(n->right, here ? mid + 1 : mid, end);
-    return std::make_shared<const Node>(
-        Node{n->key, n->height, here ? mid->second : n->value, std::move(left), std::move(right)});
+    NodePtr left = SetSortedRec(n->left, begin, mid, inserted);
+    NodePtr right = SetSortedRec(n->right, here ? mid + 1 : mid, end, inserted);
+    return Join(left, n->key, here ? mid->second : n->value, right);
   }
   // Removes the minimum of a non-empty tree, returning it in *min.
   static NodePtr EraseMin(const NodePtr& n, NodePtr* min) {
