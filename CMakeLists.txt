@@ -6,6 +6,7 @@ option(RSSLAM_SANITIZE "Build with -fsanitize=address,undefined (Debug builds)" 
 option(RSSLAM_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RSSLAM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(RSSLAM_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; scripts/fuzz.sh)" OFF)
+option(RSSLAM_JEMALLOC "Link the rsslam tool with jemalloc when found (not with sanitizers)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

@@ -12,6 +12,16 @@ find_package(Threads REQUIRED)
 # time, but its CMake package does not say so (third_party_notes.md).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+# jemalloc for the rsslam tool: FastSLAM's persistent landmark maps allocate
+# and free ~1e5 small nodes a frame, and glibc's malloc and free were a fifth
+# of a KITTI frame (third_party_notes.md). Optional; never with the
+# sanitizers, which bring their own allocator.
+if(RSSLAM_JEMALLOC AND NOT RSSLAM_SANITIZE AND NOT RSSLAM_FUZZ)
+  pkg_check_modules(JEMALLOC IMPORTED_TARGET jemalloc)
+  if(NOT JEMALLOC_FOUND)
+    message(STATUS "jemalloc not found (libjemalloc-dev): the rsslam tool uses glibc's malloc")
+  endif()
+endif()
 if(RSSLAM_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

@@ -6,6 +6,9 @@ target_link_libraries(rsslam_experiments
 file(GLOB _app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cc)
 add_executable(rsslam ${_app_sources})
 target_link_libraries(rsslam PRIVATE rsslam::experiments CLI11::CLI11 rsslam_options)
+if(TARGET PkgConfig::JEMALLOC)
+  target_link_libraries(rsslam PRIVATE PkgConfig::JEMALLOC)
+endif()
 # `rsslam bench rgbd` compares with OpenCV contrib's RGB-D odometries
 # (libopencv-contrib-dev); OpenCV's package defines every installed module.
 if(TARGET opencv_rgbd)
