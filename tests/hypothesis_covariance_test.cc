@@ -3,6 +3,7 @@
 // refined pose matches the predicted one (trace within 25%).
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <random>
 
 #include "rsslam/proposals/estimators.h"
@@ -120,6 +121,70 @@ TEST(HypothesisCovariance, P3PMatchesMonteCarlo) {
       empirical.bottomRightCorner(3, 3).trace() / predicted.bottomRightCorner(3, 3).trace();
   EXPECT_NEAR(trans_ratio, 1.0, 0.25);
   EXPECT_NEAR(rot_ratio, 1.0, 0.25);
+}
+
+// sigma^2 (J^T J)^-1 of forward differences of `residuals` over SE(3) right
+// perturbations of T: what the 6-dof refinements computed before their
+// analytic Jacobians.
+Eigen::MatrixXd ForwardDifferenceCovariance(
+    const std::function<void(const SE3& T, Eigen::VectorXd* r)>& residuals, const SE3& T) {
+  LeastSquaresProblem numeric;
+  numeric.dim = 6;
+  numeric.residuals = [&](const Eigen::VectorXd& d, Eigen::VectorXd* r) {
+    residuals(T * SE3::Exp(Vector6d(d)), r);
+  };
+  numeric.apply = [](const Eigen::VectorXd&) {};
+  Eigen::MatrixXd cov;
+  EXPECT_TRUE(SolveLeastSquares(numeric, 0, 1.0, &cov).success);
+  return cov;
+}
+
+// The stereo 3-point and P3P refinements' analytic normal equations against
+// forward differences of their reprojection errors, at a pose off the optimum.
+TEST(HypothesisCovariance, StereoAndP3PAnalyticJacobiansMatchForwardDifferences) {
+  StereoRig rig;
+  rig.left = testing::TestCamera();
+  rig.baseline = 0.3;
+  const SE3 T_1_2 = testing::TestMotion();
+  const SE3 off = T_1_2 * SE3::Exp((Vector6d() << 0.02, -0.01, 0.03, 0.01, 0.02, -0.015).finished());
+  std::vector<Eigen::Vector3d> p1, p2, z2;
+  for (const Eigen::Vector3d& p : testing::MakeSyntheticPair(T_1_2, 80, 0, 0, 9).p_1) {
+    const Eigen::Vector3d z = rig.Project(T_1_2.Inverse() * p);
+    if (z.x() - z.y() < 1) continue;
+    p1.push_back(p);
+    p2.push_back(rig.Triangulate(z));
+    z2.push_back(z + Eigen::Vector3d(0.3, -0.2, 0.1));
+  }
+  std::vector<int> all(p1.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const StereoThreePointEstimator stereo(&p1, &p2, &z2, rig);
+  SE3 at = off;
+  Eigen::MatrixXd analytic;
+  ASSERT_TRUE(stereo.Refine(all, 1.0, 0, &at, &analytic));
+  const Eigen::MatrixXd stereo_numeric = ForwardDifferenceCovariance(
+      [&](const SE3& T, Eigen::VectorXd* r) {
+        r->resize(3 * p1.size());
+        for (size_t k = 0; k < p1.size(); ++k)
+          r->segment<3>(3 * k) = rig.Project(T.Inverse() * p1[k]) - z2[k];
+      },
+      off);
+  EXPECT_LT((analytic - stereo_numeric).norm(), 1e-4 * stereo_numeric.norm())
+      << "analytic\n" << analytic << "\nforward differences\n" << stereo_numeric;
+
+  std::vector<Eigen::Vector2d> uv;
+  for (const auto& z : z2) uv.emplace_back(z.x(), z.z());
+  const P3PEstimator p3p(&p1, &uv, rig.left);  // p1 as world points, T as T_w_c
+  at = off;
+  ASSERT_TRUE(p3p.Refine(all, 1.0, 0, &at, &analytic));
+  const Eigen::MatrixXd p3p_numeric = ForwardDifferenceCovariance(
+      [&](const SE3& T, Eigen::VectorXd* r) {
+        r->resize(2 * p1.size());
+        for (size_t k = 0; k < p1.size(); ++k)
+          r->segment<2>(2 * k) = rig.left.Project(T.Inverse() * p1[k]) - uv[k];
+      },
+      off);
+  EXPECT_LT((analytic - p3p_numeric).norm(), 1e-4 * p3p_numeric.norm())
+      << "analytic\n" << analytic << "\nforward differences\n" << p3p_numeric;
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 // not say finished, and a sweep restart that completes it.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <iostream>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -133,16 +135,22 @@ TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {
                           "rs_stereo_3pt", 0.999);
   ASSERT_EQ(r.status, RunStatus::kFinished);
   // This used to crash: RANSAC "succeeded" with weightless hypotheses and
-  // the proposal sampled an empty mixture. Now such frames are reported as
-  // low_inlier_ratio and fall back to the motion model. Most other frames
-  // still get a model supported by little more than its own minimal sample
-  // (min_inlier_ratio defaults to 0): 5 of 31 frames fail, measured.
+  // the proposal sampled an empty mixture. Such frames are reported as
+  // low_inlier_ratio and fall back to the motion model; so are models with
+  // fewer inliers than twice their minimal sample (RansacOptions::
+  // min_inliers), which chance alone gives here.
   const Json& m = r.metrics;
-  EXPECT_GE(m.Find("frames_failed")->AsInteger(), 5) << "RANSAC must report no model";
   const auto counts = DegeneracyCounts();
-  EXPECT_GE((counts.count("low_inlier_ratio") ? counts.at("low_inlier_ratio") : 0) +
-                (counts.count("too_few_matches") ? counts.at("too_few_matches") : 0),
-            5);
+  const int64_t no_model = (counts.count("low_inlier_ratio") ? counts.at("low_inlier_ratio") : 0) +
+                           (counts.count("too_few_matches") ? counts.at("too_few_matches") : 0);
+  std::cout << "[robustness numbers] 99.9% outliers: " << m.Find("frames_failed")->AsInteger()
+            << " frames failed, " << no_model << " without a model, of " << Estimate().size()
+            << "\n";
+  // Measured: 30 of the 31 frames (all after the first) have no model; before
+  // min_inliers 26 of them got one.
+  const int64_t frames = static_cast<int64_t>(Estimate().size());
+  EXPECT_GE(m.Find("frames_failed")->AsInteger(), frames - 3) << "RANSAC must report no model";
+  EXPECT_GE(no_model, frames - 3);
   for (const StampedPose& p : Estimate()) ASSERT_TRUE(p.T_w_c.translation().allFinite());
 }
 

@@ -123,6 +123,7 @@ void BindRansacOptions(Binder& b, RansacOptions* o) {
   b.Field("local_optimization", &o->local_optimization, "LO-RANSAC refinement of each new best");
   b.Field("min_num_data", &o->min_num_data);
   b.Field("min_inlier_ratio", &o->min_inlier_ratio);
+  b.Field("min_inliers", &o->min_inliers, "fewer: no model; -1: twice the minimal sample");
   b.Field("max_hypotheses", &o->max_hypotheses, "distinct hypotheses kept for the proposal");
   b.Field("min_rotation_diff_deg", &o->min_rotation_diff_deg);
   b.Field("min_translation_diff", &o->min_translation_diff, "deg (relative pose) or m (6-dof)");

@@ -349,7 +349,11 @@ void StereoThreePointEstimator::Estimate(const std::vector<int>& sample,
   opengv::point_cloud::PointCloudAdapter adapter(a, b);
   const opengv::transformation_t T = opengv::point_cloud::threept_arun(adapter);
   if (!T.allFinite() || !IsRotation(T.leftCols<3>(), 1e-6)) return;
-  models->push_back(SE3(T.leftCols<3>(), T.col(3)));
+  SE3 model(T.leftCols<3>(), T.col(3));
+  // Arun aligns two noisy triangulations; a few steps on the sample's own
+  // reprojection errors make the model the one its images support.
+  Refine(sample, 1.0, kMinimalRefineIterations, &model, nullptr);
+  models->push_back(model);
 }
 
 double StereoThreePointEstimator::SquaredError(const Model& T_1_2, int i) const {
@@ -387,6 +391,24 @@ bool StereoThreePointEstimator::Refine(const std::vector<int>& inliers, double s
   problem.apply = [&](const Eigen::VectorXd& d) {
     T = T * SE3::Exp(d);
     T.Normalize();
+  };
+  // Analytic Jacobian: p_2 = Exp(-xi) T_2_1 p_1, so dp_2 = -drho + [p_2]x dphi.
+  problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
+    const SE3 T_2_1 = T.Inverse();
+    Matrix6d H = Matrix6d::Zero();
+    Vector6d g = Vector6d::Zero();
+    Eigen::Matrix3d Jp;
+    Eigen::Matrix<double, 3, 6> J;
+    for (int i : inliers) {
+      const Eigen::Vector3d p_2 = T_2_1 * (*p1_)[i];
+      if (!(p_2.z() > 1e-6)) continue;  // `residuals` sets these to 0
+      const Eigen::Vector3d r = rig_.Project(p_2, &Jp) - (*z2_)[i];
+      J << -Jp, Jp * Hat(p_2);
+      H.noalias() += J.transpose() * J;
+      g.noalias() += J.transpose() * r;
+    }
+    *JtJ = H;
+    *Jtr = g;
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
   *m = T;
@@ -456,6 +478,24 @@ bool P3PEstimator::Refine(const std::vector<int>& inliers, double sigma_px, int 
   problem.apply = [&](const Eigen::VectorXd& d) {
     T = T * SE3::Exp(d);
     T.Normalize();
+  };
+  // Analytic Jacobian: p_c = Exp(-xi) T_c_w p_w, so dp_c = -drho + [p_c]x dphi.
+  problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
+    const SE3 T_c_w = T.Inverse();
+    Matrix6d H = Matrix6d::Zero();
+    Vector6d g = Vector6d::Zero();
+    Eigen::Matrix<double, 2, 3> Jp;
+    Eigen::Matrix<double, 2, 6> J;
+    for (int i : inliers) {
+      const Eigen::Vector3d p_c = T_c_w * (*p_w_)[i];
+      if (!(p_c.z() > 1e-6)) continue;  // `residuals` sets these to 0
+      const Eigen::Vector2d r = camera_.Project(p_c, &Jp) - (*uv_)[i];
+      J << -Jp, Jp * Hat(p_c);
+      H.noalias() += J.transpose() * J;
+      g.noalias() += J.transpose() * r;
+    }
+    *JtJ = H;
+    *Jtr = g;
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
   *m = T;

@@ -42,6 +42,7 @@ bool RansacOptions::IsValid(std::string* error) const {
     return fail("max_iterations must be >= 1 and >= min_iterations");
   if (min_num_data < 0) return fail("min_num_data must be >= 0");
   if (!(min_inlier_ratio >= 0 && min_inlier_ratio <= 1)) return fail("min_inlier_ratio must be in [0, 1]");
+  if (min_inliers < -1) return fail("min_inliers must be >= 0, or -1 for twice the minimal sample");
   if (max_hypotheses < 1) return fail("max_hypotheses must be >= 1");
   if (!(min_rotation_diff_deg >= 0) || !(min_translation_diff >= 0))
     return fail("min_rotation_diff_deg and min_translation_diff must be >= 0");

@@ -16,7 +16,9 @@ RansacProposalOptions::RansacProposalOptions() {
   mono.ransac.threshold_px = 2.0;
   mono.ransac.max_iterations = 1000;
   stereo.threshold_px = 2.8;
-  stereo.max_iterations = 500;
+  // 99% confidence at 17% inliers (half the features wrong in each of two
+  // frames) takes 940 iterations; 500 missed about one frame in 12.
+  stereo.max_iterations = 1000;
   p3p.threshold_px = 2.5;
   p3p.max_iterations = 200;  // per particle
   p3p.second_ransac = false;

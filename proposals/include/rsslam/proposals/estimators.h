@@ -102,11 +102,17 @@ class RotationOnlyEstimator {
 // is not the metric distance (which penalises far points, whose depth is
 // poor) but the reprojection of T_1_2^-1 p_1 into both cameras of rig 2
 // against the measured z_2 = (uL, uR, v): |StereoRig::Project - z_2|^2, px^2.
-// Refinement over T_1_2 * Exp(xi), xi = [rho; phi] (se3.h).
+// Refinement over T_1_2 * Exp(xi), xi = [rho; phi] (se3.h). Each Arun model is
+// polished by a few steps of that error on its own sample, as StereoScan
+// estimates its minimal models in image space (Geiger et al., IV 2011): Arun
+// aligns two noisy triangulations, and with half the matches wrong the raw
+// models of all-inlier samples were too far off to collect their consensus
+// (1-2 inliers where the true motion had 25-32, feature-level street).
 class StereoThreePointEstimator {
  public:
   using Model = SE3;  // T_1_2
   static constexpr int kMinNumSamples = 3;
+  static constexpr int kMinimalRefineIterations = 3;
 
   StereoThreePointEstimator(const std::vector<Eigen::Vector3d>* points_1,
                             const std::vector<Eigen::Vector3d>* points_2,

@@ -67,6 +67,11 @@ struct RansacOptions {
   bool local_optimization = true;  // refine each new best and rescore (LO-RANSAC)
   int min_num_data = 0;        // fewer correspondences than this: degenerate
   double min_inlier_ratio = 0.0;   // below this: degenerate (kLowInlierRatio)
+  // Fewer inliers of the best hypothesis than this: degenerate too
+  // (kLowInlierRatio). A model that little more than its own minimal sample
+  // supports is as likely chance as motion (at 99.9% outliers 26 of 31 frames
+  // got such a "model"). -1: twice the minimal sample.
+  int min_inliers = -1;
 
   // Hypotheses kept (first and second RANSAC together), best first.
   int max_hypotheses = 8;
@@ -257,11 +262,17 @@ class Ransac {
     report.inlier_ratio = double(report.num_inliers) / n;
     report.hypotheses_kept = static_cast<int>(kept.size());
     report.success = true;
+    const int min_inliers = options_.min_inliers < 0 ? 2 * kS : options_.min_inliers;
     if (report.inlier_ratio < options_.min_inlier_ratio) {
       report.success = false;
       report.degeneracy = RansacDegeneracy::kLowInlierRatio;
       report.degeneracy_reason = "inlier ratio " + std::to_string(report.inlier_ratio) +
                                  " below " + std::to_string(options_.min_inlier_ratio);
+    } else if (report.num_inliers < min_inliers) {
+      report.success = false;
+      report.degeneracy = RansacDegeneracy::kLowInlierRatio;
+      report.degeneracy_reason = std::to_string(report.num_inliers) + " inliers, fewer than " +
+                                 std::to_string(min_inliers) + " (min_inliers)";
     }
     result.hypotheses = std::move(kept);
     report.time_ms = ElapsedMs(t0);
