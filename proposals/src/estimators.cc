@@ -48,6 +48,31 @@ void SE3Distance(const SE3& a, const SE3& b, double* rot_deg, double* trans_m) {
 
 Eigen::Matrix3d OrthonormalRotation(const Eigen::Matrix3d& R) { return ProjectToSO3(R); }
 
+// Gauss-Newton terms of M-dimensional reprojection residuals r_i =
+// residual(i, p_i, &dr/dp) of the points p_i = T_inv (+) x_i under a right
+// perturbation xi = [rho; phi] of the pose T: p_i = Exp(-xi) T_inv x_i, so
+// dp_i = -drho + [p_i]x dphi. Points at or behind the camera count 0, as in
+// the estimators' `residuals`.
+template <int M, typename Residual>
+void ReprojectionNormalEquations(const SE3& T_inv, const std::vector<Eigen::Vector3d>& x,
+                                 const std::vector<int>& indices, const Residual& residual,
+                                 Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
+  Matrix6d H = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
+  Eigen::Matrix<double, M, 3> Jp;
+  Eigen::Matrix<double, M, 6> J;
+  for (int i : indices) {
+    const Eigen::Vector3d p = T_inv * x[i];
+    if (!(p.z() > 1e-6)) continue;
+    const Eigen::Matrix<double, M, 1> r = residual(i, p, &Jp);
+    J << -Jp, Jp * Hat(p);
+    H.noalias() += J.transpose() * J;
+    g.noalias() += J.transpose() * r;
+  }
+  *JtJ = H;
+  *Jtr = g;
+}
+
 }  // namespace
 
 Eigen::Matrix3d RelativePose::Essential() const { return Hat(t_1_2) * R_1_2; }
@@ -392,23 +417,13 @@ bool StereoThreePointEstimator::Refine(const std::vector<int>& inliers, double s
     T = T * SE3::Exp(d);
     T.Normalize();
   };
-  // Analytic Jacobian: p_2 = Exp(-xi) T_2_1 p_1, so dp_2 = -drho + [p_2]x dphi.
   problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
-    const SE3 T_2_1 = T.Inverse();
-    Matrix6d H = Matrix6d::Zero();
-    Vector6d g = Vector6d::Zero();
-    Eigen::Matrix3d Jp;
-    Eigen::Matrix<double, 3, 6> J;
-    for (int i : inliers) {
-      const Eigen::Vector3d p_2 = T_2_1 * (*p1_)[i];
-      if (!(p_2.z() > 1e-6)) continue;  // `residuals` sets these to 0
-      const Eigen::Vector3d r = rig_.Project(p_2, &Jp) - (*z2_)[i];
-      J << -Jp, Jp * Hat(p_2);
-      H.noalias() += J.transpose() * J;
-      g.noalias() += J.transpose() * r;
-    }
-    *JtJ = H;
-    *Jtr = g;
+    ReprojectionNormalEquations<3>(
+        T.Inverse(), *p1_, inliers,
+        [&](int i, const Eigen::Vector3d& p_2, Eigen::Matrix3d* Jp) {
+          return Eigen::Vector3d(rig_.Project(p_2, Jp) - (*z2_)[i]);
+        },
+        JtJ, Jtr);
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
   *m = T;
@@ -479,23 +494,13 @@ bool P3PEstimator::Refine(const std::vector<int>& inliers, double sigma_px, int 
     T = T * SE3::Exp(d);
     T.Normalize();
   };
-  // Analytic Jacobian: p_c = Exp(-xi) T_c_w p_w, so dp_c = -drho + [p_c]x dphi.
   problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
-    const SE3 T_c_w = T.Inverse();
-    Matrix6d H = Matrix6d::Zero();
-    Vector6d g = Vector6d::Zero();
-    Eigen::Matrix<double, 2, 3> Jp;
-    Eigen::Matrix<double, 2, 6> J;
-    for (int i : inliers) {
-      const Eigen::Vector3d p_c = T_c_w * (*p_w_)[i];
-      if (!(p_c.z() > 1e-6)) continue;  // `residuals` sets these to 0
-      const Eigen::Vector2d r = camera_.Project(p_c, &Jp) - (*uv_)[i];
-      J << -Jp, Jp * Hat(p_c);
-      H.noalias() += J.transpose() * J;
-      g.noalias() += J.transpose() * r;
-    }
-    *JtJ = H;
-    *Jtr = g;
+    ReprojectionNormalEquations<2>(
+        T.Inverse(), *p_w_, inliers,
+        [&](int i, const Eigen::Vector3d& p_c, Eigen::Matrix<double, 2, 3>* Jp) {
+          return Eigen::Vector2d(camera_.Project(p_c, Jp) - (*uv_)[i]);
+        },
+        JtJ, Jtr);
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
   *m = T;
