@@ -384,6 +384,8 @@ Vocabulary Vocabulary::FromArrays(Arrays a) {
 Vocabulary::Vocabulary(Arrays arrays) : a_(std::move(arrays)) {
   const size_t n = a_.first_child.size();
   level_.assign(n, 0);
+  children_.resize(n);
+  for (size_t i = 0; i < n; ++i) children_[i] = {a_.first_child[i], a_.num_children[i]};
   std::vector<uint8_t> seen(n, 0);
   seen[0] = 1;
   for (size_t i = 0; i < n; ++i) {
@@ -403,10 +405,10 @@ uint32_t Vocabulary::Quantize(const uint64_t* d, int level, uint32_t* node_at_le
   uint32_t node = 0;
   int depth = 0;
   uint32_t at_level = 0;
-  while (a_.num_children[node] > 0) {
-    const uint32_t first = a_.first_child[node];
-    node = first + static_cast<uint32_t>(NearestRow(a_.type, a_.centres.data() + size_t(first) * words,
-                                                    static_cast<int>(a_.num_children[node]), d));
+  while (children_[node].count > 0) {
+    const Children c = children_[node];
+    node = c.first + static_cast<uint32_t>(NearestRow(a_.type, a_.centres.data() + size_t(c.first) * words,
+                                                      static_cast<int>(c.count), d));
     if (++depth <= level) at_level = node;
   }
   if (node_at_level) *node_at_level = depth < level ? node : at_level;

@@ -118,6 +118,12 @@ class Vocabulary {
   explicit Vocabulary(Arrays arrays);
   Arrays a_;
   std::vector<uint8_t> level_;
+  // (first_child, num_children) of every node side by side: Quantize's descent
+  // reads both at each level, one cache line instead of two.
+  struct Children {
+    uint32_t first, count;
+  };
+  std::vector<Children> children_;
 };
 
 // L1 score of Nister & Stewenius (eq. 5 with p = 1) for L1-normalised
