@@ -273,10 +273,10 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   // New and updated landmarks are written back in one SetSorted at the end
   // (one pass over the union of their tree paths) unless a landmark id occurs
   // twice this frame, when a later feature must see the earlier update.
-  std::vector<LandmarkMap::Replacement> updated;
-  if (batch_updates) updated.reserve(frame.features.size() + unobserved_active.size());
+  std::vector<LandmarkMap::Replacement> pending;
+  if (batch_updates) pending.reserve(frame.features.size() + unobserved_active.size());
   auto store = [&](int64_t id, Landmark&& l) {
-    if (batch_updates) updated.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
+    if (batch_updates) pending.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
     else map.Set(id, std::move(l));
   };
   auto maybe_delete = [&](int64_t id, const Landmark& l) {
@@ -376,9 +376,9 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     ++l.num_predicted;
     if (!maybe_delete(id, l)) store(id, std::move(l));
   }
-  std::sort(updated.begin(), updated.end(),
+  std::sort(pending.begin(), pending.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  map.SetSorted(updated);
+  map.SetSorted(pending);
 }
 
 StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true) {
