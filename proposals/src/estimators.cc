@@ -169,11 +169,17 @@ void FivePointEstimator::Estimate(const std::vector<int>& sample,
   }
 }
 
-double FivePointEstimator::SampsonResidual(const Eigen::Matrix3d& E, int i) const {
+void FivePointEstimator::SampsonTerms(const Eigen::Matrix3d& E, int i, double* num,
+                                      double* den) const {
   const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
   const Eigen::Vector3d Ex2 = E * x2, Etx1 = E.transpose() * x1;
-  const double num = x1.dot(Ex2);
-  const double den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+  *num = x1.dot(Ex2);
+  *den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+}
+
+double FivePointEstimator::SampsonResidual(const Eigen::Matrix3d& E, int i) const {
+  double num, den;
+  SampsonTerms(E, i, &num, &den);
   if (den <= 0) return kInf;
   return focal_px_ * num / std::sqrt(den);
 }
@@ -192,10 +198,8 @@ void FivePointEstimator::SquaredErrors(const Model& m, double max_error,
   errors->resize(n);
   for (int i = 0; i < n; ++i) {
     // The squared Sampson distance, f^2 num^2 / den: no square root.
-    const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
-    const Eigen::Vector3d Ex2 = E * x2, Etx1 = E.transpose() * x1;
-    const double num = x1.dot(Ex2);
-    const double den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+    double num, den;
+    SampsonTerms(E, i, &num, &den);
     double& e = (*errors)[i];
     e = den > 0 ? f2 * num * num / den : kInf;
     // The cheirality test only where it can change the verdict.

@@ -63,6 +63,9 @@ class FivePointEstimator {
                    const std::vector<int>& indices) const;
 
  private:
+  // Numerator x1^T E x2 and denominator |(E x2)_12|^2 + |(E^T x1)_12|^2 of
+  // the Sampson distance of correspondence i.
+  void SampsonTerms(const Eigen::Matrix3d& E, int i, double* num, double* den) const;
   const std::vector<Eigen::Vector3d>* f1_;
   const std::vector<Eigen::Vector3d>* f2_;
   std::vector<Eigen::Vector2d> x1_, x2_;  // normalised image points
