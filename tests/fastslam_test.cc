@@ -400,6 +400,65 @@ TEST(FastSlam, LandmarksNeverObservedAgainWhileInViewAreDeleted) {
   }
 }
 
+// The observation-ratio counts of a landmark whose track pauses while in
+// view: each unobserved frame inside the active window counts once, also when
+// the track comes back as two features (a loop-closure alias) and when the
+// pause outlasts the window.
+TEST(FastSlam, FramesInViewButUnobservedCountOnceEachInsideTheWindow) {
+  Scenario sc = MakeStereoScenario(12, 0.0, 400, 13);
+  FastSlamOptions options;
+  options.num_particles = 5;
+  options.active_window = 3;
+  options.deletion_min_predicted = 1000;  // count, never delete
+  FastSlam slam(options, sc.sensor, std::make_shared<NoisyOdometryProposal>(sc.truth, 0.001, 0.0002));
+  slam.Initialize(sc.truth[0].T_w_c);
+  // A track near the image centre, seen in every frame.
+  int64_t id = -1;
+  double best = std::numeric_limits<double>::infinity();
+  const Eigen::Vector2d centre(sc.sensor.camera.cx, sc.sensor.camera.cy);
+  std::vector<std::vector<int64_t>> visible;
+  for (int i = 1; i < 12; ++i) {
+    visible.push_back(sc.sim->VisiblePoints(i));
+    std::sort(visible.back().begin(), visible.back().end());
+  }
+  for (const Feature& f : sc.sim->Frame(0).features) {
+    bool everywhere = true;
+    for (const auto& v : visible)
+      everywhere = everywhere && std::binary_search(v.begin(), v.end(), f.track_id);
+    const double d = (f.uv - centre).norm();
+    if (everywhere && f.p_c && f.p_c->z() > 3 && f.p_c->z() < 10 && d < best) {
+      best = d;
+      id = f.track_id;
+    }
+  }
+  ASSERT_GE(id, 0);
+  const int64_t alias = 5000000;
+  slam.Reassociate(alias, id);
+  // Seen in 0, 1; paused in 2-4; seen twice in 5; paused in 6-9 (9 is past
+  // the window); seen in 10 and 11.
+  for (int i = 0; i < 12; ++i) {
+    FrameMeasurements f = sc.sim->Frame(i);
+    const auto it = std::find_if(f.features.begin(), f.features.end(),
+                                 [&](const Feature& x) { return x.track_id == id; });
+    ASSERT_NE(it, f.features.end()) << "frame " << i;
+    if (i == 5) {
+      f.features.push_back(*it);
+      f.features.back().track_id = alias;
+    } else if ((i >= 2 && i <= 4) || (i >= 6 && i <= 9)) {
+      f.features.erase(it);
+    }
+    slam.Step(f);
+  }
+  // Predicted: 2 (frames 0, 1) + 3 (2-4) + 2 (5) + 3 (6-8) + 2 (10, 11).
+  // Observed: 0, 1, twice in 5, 10, 11.
+  for (const Particle& p : slam.particles()) {
+    const Landmark* l = p.map.Find(id);
+    ASSERT_NE(l, nullptr);
+    EXPECT_EQ(l->num_predicted, 12);
+    EXPECT_EQ(l->num_observed, 6);
+  }
+}
+
 // A proposal that declares every frame degenerate, to check that the filter
 // passes the proposal's word on to the step summary.
 class DegenerateOdometryProposal : public NoisyOdometryProposal {

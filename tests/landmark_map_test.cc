@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <vector>
 
 #include "rsslam/core/landmark_map.h"
 #include "rsslam/core/rng.h"
@@ -218,6 +220,34 @@ TEST(LandmarkMap, SetSortedMatchesAReferenceMapOverRandomBatches) {
     ASSERT_EQ(map.size(), reference.size()) << "round " << round;
   }
   for (const auto& [key, value] : reference) EXPECT_EQ(*map.Find(key), value);
+}
+
+TEST(LandmarkMap, FindSortedEqualsFindForEveryKeyOfABatch) {
+  CounterRng rng(12, 0, 0, RngStream::kTest);
+  IntMap map;
+  for (int i = 0; i < 3000; ++i) {
+    const auto key = static_cast<int64_t>(rng.Uniform() * 10000.0);
+    map.Set(key, static_cast<int>(key) * 3);
+  }
+  std::vector<const int*> found;
+  map.FindSorted({}, &found);
+  EXPECT_TRUE(found.empty());
+  for (int round = 0; round < 100; ++round) {
+    // Present and absent keys, repeats, keys past both ends of the map.
+    std::vector<int64_t> keys;
+    const int size = 1 + static_cast<int>(rng.Uniform() * 400);
+    for (int i = 0; i < size; ++i)
+      keys.push_back(static_cast<int64_t>(rng.Uniform() * 10200.0) - 100);
+    if (round % 2 == 0) keys.push_back(keys.front());
+    std::sort(keys.begin(), keys.end());
+    map.FindSorted(keys, &found);
+    ASSERT_EQ(found.size(), keys.size());
+    for (size_t i = 0; i < keys.size(); ++i)
+      ASSERT_EQ(found[i], map.Find(keys[i])) << "round " << round << " key " << keys[i];
+  }
+  IntMap empty;
+  empty.FindSorted({1, 2, 3}, &found);
+  EXPECT_EQ(found, std::vector<const int*>(3, nullptr));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
+#include "rsslam/core/rng.h"
 
 namespace rsslam {
 namespace {
@@ -102,6 +103,39 @@ TEST(MeasurementModels, PredictionMatchesTheCameraModels) {
   const Eigen::Vector2d uv = TestCamera().Project(p_c);
   EXPECT_LT((Predict(MakeSensor(SensorKind::kMono), l, T).z.head<2>() - uv).norm(), 1e-9);
   EXPECT_NEAR(Predict(MakeSensor(SensorKind::kRgbd), l, T).z.z(), p_c.z(), 1e-12);
+}
+
+TEST(MeasurementModels, PredictedVisibleEqualsThePredictionsFlag) {
+  // Points all around the camera, near and far, and inverse-depth points at
+  // infinity, through every sensor's depth range and image border.
+  const SE3 T = TestPose();
+  CounterRng rng(3, 0, 0, RngStream::kTest);
+  int visible = 0, total = 0;
+  for (SensorKind kind : {SensorKind::kMono, SensorKind::kStereo, SensorKind::kRgbd}) {
+    SensorModel sensor = MakeSensor(kind);
+    sensor.min_depth = 0.5;
+    sensor.max_depth = 20.0;
+    sensor.border_px = 8;
+    for (int i = 0; i < 2000; ++i) {
+      auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * rng.Uniform(); };
+      const Eigen::Vector3d p_c(uniform(-15, 15), uniform(-12, 12), uniform(-5, 30));
+      Landmark l = TestLandmark(i % 2 ? LandmarkKind::kXyz : LandmarkKind::kInverseDepth);
+      if (l.kind == LandmarkKind::kXyz) {
+        l.x = T * p_c;
+      } else {
+        const Eigen::Vector3d d = T * p_c - l.anchor_w;
+        const Eigen::Vector2d a = AnglesFromRay(d);
+        l.x << a[0], a[1], i % 10 == 0 ? 0.0 : 1.0 / d.norm();
+      }
+      const bool expected = Predict(sensor, l, T).visible;
+      ASSERT_EQ(PredictedVisible(sensor, l, T), expected) << ToString(kind) << " point " << i;
+      visible += expected;
+      ++total;
+    }
+  }
+  // Both answers occur often enough for the comparison to mean something.
+  EXPECT_GT(visible, total / 10);
+  EXPECT_LT(visible, total * 9 / 10);
 }
 
 TEST(MeasurementModels, BehindTheCameraIsInvalid) {

@@ -165,6 +165,20 @@ class FastSlam::ThreadPool {
 
 // ---------------------------------------------------------------------------
 
+// The frame's data association, the same for every particle.
+struct FastSlam::FrameAssociation {
+  std::vector<int64_t> landmark_ids;  // per feature
+  // landmark_ids ascending (sorted_ids) and the feature of each (by_id):
+  // every particle looks them all up in one FindSorted.
+  std::vector<int64_t> sorted_ids;
+  std::vector<int> by_id;
+  // Every landmark id occurs at most once: updates are written back in one
+  // batch (otherwise a later feature must see an earlier one's update).
+  bool batch_updates = true;
+  // Recently seen landmarks without a feature this frame, ascending.
+  std::vector<int64_t> unobserved_active;
+};
+
 struct FastSlam::ParticleResult {
   double log_likelihood = 0;
   double log_prior = 0;
@@ -230,15 +244,22 @@ void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
   const int64_t previous = LandmarkIdOf(track_id);
   track_to_landmark_[track_id] = landmark_id;
   if (previous != landmark_id) {
-    for (Particle& p : particles_) p.map.Erase(previous);
+    for (Particle& p : particles_) {
+      p.map.Erase(previous);
+      if (!p.unobserved) continue;
+      // Its list entry would point at the erased value.
+      auto kept = std::make_shared<std::vector<UnobservedLandmark>>();
+      for (const UnobservedLandmark& e : *p.unobserved)
+        if (e.id != previous) kept->push_back(e);
+      p.unobserved = std::move(kept);
+    }
     last_seen_frame_.erase(previous);
   }
 }
 
 void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
-                              const std::vector<int64_t>& landmark_ids,
-                              const std::vector<int64_t>& unobserved_active, bool first,
-                              bool batch_updates, ParticleResult* result) {
+                              const FrameAssociation& association, bool first,
+                              ParticleResult* result) {
   Particle& particle = particles_[i];
   const SE3 T_prev = particle.T_w_c;
   SE3 T_w_c = T_prev;
@@ -270,31 +291,57 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   const int dim = sensor_.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
   LandmarkMap& map = particle.map;
+  const bool batch_updates = association.batch_updates;
   // New and updated landmarks are written back in one SetSorted at the end
   // (one pass over the union of their tree paths) unless a landmark id occurs
   // twice this frame, when a later feature must see the earlier update.
   std::vector<LandmarkMap::Replacement> pending;
-  if (batch_updates) pending.reserve(frame.features.size() + unobserved_active.size());
+  if (batch_updates)
+    pending.reserve(frame.features.size() + association.unobserved_active.size());
+  // The landmarks of the features, looked up in one pass. Erasing one id
+  // (maybe_delete) leaves the others' values where they are.
+  std::vector<const Landmark*> existing_of(frame.features.size(), nullptr);
+  if (batch_updates) {
+    std::vector<const Landmark*> found;
+    map.FindSorted(association.sorted_ids, &found);
+    for (size_t j = 0; j < found.size(); ++j) existing_of[association.by_id[j]] = found[j];
+  }
   auto store = [&](int64_t id, Landmark&& l) {
     if (batch_updates) pending.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
     else map.Set(id, std::move(l));
   };
+  auto poorly_observed = [&](int observed, int predicted) {
+    return predicted >= options_.deletion_min_predicted &&
+           observed < options_.deletion_min_ratio * predicted;
+  };
   auto maybe_delete = [&](int64_t id, const Landmark& l) {
-    if (l.num_predicted >= options_.deletion_min_predicted &&
-        l.num_observed < options_.deletion_min_ratio * l.num_predicted) {
-      map.Erase(id);
-      ++result->deleted;
-      return true;
-    }
-    return false;
+    if (!poorly_observed(l.num_observed, l.num_predicted)) return false;
+    map.Erase(id);
+    ++result->deleted;
+    return true;
+  };
+  // The frames a landmark went unobserved but predicted in view, up to the
+  // last frame (Particle::unobserved).
+  static const std::vector<UnobservedLandmark> kNone;
+  const std::vector<UnobservedLandmark>& before = particle.unobserved ? *particle.unobserved : kNone;
+  std::vector<char> count_taken(before.size(), 0);  // by an update below
+  auto take_unobserved_count = [&](int64_t id) {
+    const auto it = std::lower_bound(before.begin(), before.end(), id,
+                                     [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
+    if (it == before.end() || it->id != id) return 0;
+    // Once: two features of one landmark (a loop-closure alias) update it in turn.
+    char& taken = count_taken[it - before.begin()];
+    if (taken) return 0;
+    taken = 1;
+    return static_cast<int>(it->predicted_since_seen);
   };
 
   for (size_t k = 0; k < frame.features.size(); ++k) {
     const Feature& f = frame.features[k];
     Eigen::Vector3d z;
     if (!sensor_.MeasurementOf(f, &z)) continue;
-    const int64_t id = landmark_ids[k];
-    const Landmark* existing = map.Find(id);
+    const int64_t id = association.landmark_ids[k];
+    const Landmark* existing = batch_updates ? existing_of[k] : map.Find(id);
     if (!existing) {
       Landmark l;
       if (sensor_.kind == SensorKind::kMono) {
@@ -337,7 +384,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     }
     const Prediction pred = Predict(sensor_, *existing, T_w_c);
     Landmark l = *existing;
-    ++l.num_predicted;  // it is in view: the frontend saw it
+    l.num_predicted += take_unobserved_count(id) + 1;  // + 1: in view, the frontend saw it
     if (!pred.valid) {
       ++result->gated;
       if (!maybe_delete(id, l)) store(id, std::move(l));
@@ -366,16 +413,47 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     if (!maybe_delete(id, l)) store(id, std::move(l));
   }
 
-  // Recently seen landmarks not observed this frame: predicted in view?
-  for (int64_t id : unobserved_active) {
-    const Landmark* existing = map.Find(id);
-    if (!existing) continue;
-    const Prediction pred = Predict(sensor_, *existing, T_w_c);
-    if (!pred.visible) continue;
-    Landmark l = *existing;
-    ++l.num_predicted;
-    if (!maybe_delete(id, l)) store(id, std::move(l));
+  // Recently seen landmarks not observed this frame: predicted in view? The
+  // list carries over the ones unobserved last frame too; those seen last
+  // frame are looked up. A landmark leaving the window gets its count back.
+  const std::vector<int64_t>& active = association.unobserved_active;
+  auto unobserved = std::make_shared<std::vector<UnobservedLandmark>>();
+  unobserved->reserve(active.size());
+  std::vector<int64_t> lookup_ids;
+  std::vector<size_t> lookup_at;
+  size_t b = 0;
+  auto leave = [&](size_t k) {  // seen this frame, or out of the window
+    const UnobservedLandmark& e = before[k];
+    if (!e.landmark || e.predicted_since_seen == 0 || count_taken[k]) return;
+    Landmark l = *e.landmark;
+    l.num_predicted += e.predicted_since_seen;
+    store(e.id, std::move(l));
+  };
+  for (int64_t id : active) {
+    for (; b < before.size() && before[b].id < id; ++b) leave(b);
+    if (b < before.size() && before[b].id == id) {
+      unobserved->push_back(before[b++]);
+    } else {
+      lookup_at.push_back(unobserved->size());
+      lookup_ids.push_back(id);
+      unobserved->push_back(UnobservedLandmark{id, nullptr, 0});
+    }
   }
+  for (; b < before.size(); ++b) leave(b);
+  std::vector<const Landmark*> found;
+  map.FindSorted(lookup_ids, &found);
+  for (size_t j = 0; j < found.size(); ++j) (*unobserved)[lookup_at[j]].landmark = found[j];
+  for (UnobservedLandmark& e : *unobserved) {
+    if (!e.landmark || !PredictedVisible(sensor_, *e.landmark, T_w_c)) continue;
+    ++e.predicted_since_seen;
+    if (poorly_observed(e.landmark->num_observed,
+                        e.landmark->num_predicted + e.predicted_since_seen)) {
+      map.Erase(e.id);
+      ++result->deleted;
+      e.landmark = nullptr;
+    }
+  }
+  particle.unobserved = std::move(unobserved);
   std::sort(pending.begin(), pending.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   map.SetSorted(pending);
@@ -394,15 +472,23 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   summary.num_features = static_cast<int>(frame.features.size());
 
   // Association by track id (with loop-closure aliases), once for all particles.
-  std::vector<int64_t> landmark_ids(frame.features.size());
+  FrameAssociation association;
+  std::vector<int64_t>& landmark_ids = association.landmark_ids;
+  landmark_ids.resize(frame.features.size());
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
-  std::vector<int64_t> unobserved_active;
-  bool batch_updates = true;  // every landmark id at most once this frame
   {
-    std::vector<int64_t> observed = landmark_ids;
-    std::sort(observed.begin(), observed.end());
-    batch_updates = std::adjacent_find(observed.begin(), observed.end()) == observed.end();
+    std::vector<int>& by_id = association.by_id;
+    by_id.resize(landmark_ids.size());
+    for (size_t k = 0; k < by_id.size(); ++k) by_id[k] = static_cast<int>(k);
+    std::sort(by_id.begin(), by_id.end(),
+              [&](int a, int b) { return landmark_ids[a] < landmark_ids[b]; });
+    std::vector<int64_t>& observed = association.sorted_ids;
+    observed.reserve(by_id.size());
+    for (int k : by_id) observed.push_back(landmark_ids[k]);
+    association.batch_updates =
+        std::adjacent_find(observed.begin(), observed.end()) == observed.end();
+    std::vector<int64_t>& unobserved_active = association.unobserved_active;
     for (auto it = last_seen_frame_.begin(); it != last_seen_frame_.end();) {
       if (step_ - it->second > options_.active_window) {
         it = last_seen_frame_.erase(it);
@@ -444,17 +530,16 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   if (first) {
     // All particles sit at the same pose and initialisation is deterministic:
     // build the first map once and share it.
-    UpdateParticle(0, context, frame, landmark_ids, unobserved_active, first, batch_updates,
-                   &results[0]);
+    UpdateParticle(0, context, frame, association, first, &results[0]);
     for (int i = 1; i < n; ++i) {
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
+      particles_[i].unobserved = particles_[0].unobserved;
       results[i] = results[0];
     }
   } else {
     pool_->ParallelFor(n, [&](int i) {
-      UpdateParticle(i, context, frame, landmark_ids, unobserved_active, first, batch_updates,
-                     &results[i]);
+      UpdateParticle(i, context, frame, association, first, &results[i]);
     });
   }
   const auto t2 = std::chrono::steady_clock::now();

@@ -84,6 +84,31 @@ Eigen::Vector3d SensorModel::ProjectPoint(const Eigen::Vector3d& p_c, Eigen::Mat
   return Eigen::Vector3d::Zero();
 }
 
+namespace {
+
+// Prediction::visible of a predicted measurement z at this depth (0: unknown).
+bool InView(const SensorModel& sensor, const Eigen::Vector3d& z, double depth) {
+  const bool depth_ok = depth == 0 ? sensor.kind == SensorKind::kMono
+                                   : (depth >= sensor.min_depth && depth <= sensor.max_depth);
+  return depth_ok &&
+         sensor.camera.InImage(
+             Eigen::Vector2d(z.x(), sensor.kind == SensorKind::kStereo ? z.z() : z.y()),
+             sensor.border_px);
+}
+
+}  // namespace
+
+bool PredictedVisible(const SensorModel& sensor, const Landmark& l, const SE3& T_w_c) {
+  double w = 1.0;
+  const Eigen::Vector3d h = l.HomogeneousInCamera(T_w_c, &w);
+  if (!(h.z() > 0)) return false;
+  if (sensor.kind == SensorKind::kMono)
+    return InView(sensor, sensor.ProjectPoint(h), w > 0 ? h.z() / w : 0.0);
+  if (!(w > 0)) return false;
+  const Eigen::Vector3d p_c = h / w;
+  return InView(sensor, sensor.ProjectPoint(p_c), p_c.z());
+}
+
 Prediction Predict(const SensorModel& sensor, const Landmark& l, const SE3& T_w_c,
                    bool want_pose_jacobian) {
   Prediction pred;
@@ -128,12 +153,7 @@ Prediction Predict(const SensorModel& sensor, const Landmark& l, const SE3& T_w_
     pred.depth = p_c.z();
   }
   pred.valid = true;
-  const bool depth_ok = pred.depth == 0 ? sensor.kind == SensorKind::kMono
-                                        : (pred.depth >= sensor.min_depth && pred.depth <= sensor.max_depth);
-  pred.visible = depth_ok && sensor.camera.InImage(Eigen::Vector2d(pred.z.x(), sensor.kind == SensorKind::kStereo
-                                                                                   ? pred.z.z()
-                                                                                   : pred.z.y()),
-                                                   sensor.border_px);
+  pred.visible = InView(sensor, pred.z, pred.depth);
   return pred;
 }
 

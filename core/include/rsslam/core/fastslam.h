@@ -133,12 +133,11 @@ class FastSlam {
   LandmarkMap::MemoryUsage MapMemory() const;
 
  private:
+  struct FrameAssociation;
   struct ParticleResult;
   class ThreadPool;
   void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
-                      const std::vector<int64_t>& landmark_ids,
-                      const std::vector<int64_t>& unobserved_active, bool first,
-                      bool batch_updates, ParticleResult* result);
+                      const FrameAssociation& association, bool first, ParticleResult* result);
 
   FastSlamOptions options_;
   SensorModel sensor_;

@@ -63,6 +63,18 @@ class PersistentMap {
     return nullptr;
   }
   bool Contains(Key key) const { return Find(key) != nullptr; }
+  // Find for a batch: found[i] = Find(sorted[i]) for an ascending (not
+  // necessarily strict) key array, in one descent that splits the batch at
+  // every node, so it visits about the union of the keys' root paths. k
+  // lookups of keys spread over the whole map visit about M nodes instead of
+  // k log M: FastSLAM looks up most of a particle's recent landmarks each
+  // frame, and every node visit is a likely cache miss.
+  void FindSorted(const std::vector<Key>& sorted, std::vector<const V*>* found) const {
+    found->assign(sorted.size(), nullptr);
+    if (sorted.empty()) return;
+    FindSortedRec(root_.get(), sorted.data(), sorted.data() + sorted.size(), sorted.data(),
+                  found->data());
+  }
 
   // Inserts or replaces the value under key. O(log M) new nodes.
   void Set(Key key, V value) { Set(key, std::make_shared<const V>(std::move(value))); }
@@ -218,6 +230,24 @@ class PersistentMap {
     NodePtr left = SetSortedRec(n->left, begin, mid, inserted);
     NodePtr right = SetSortedRec(n->right, here ? mid + 1 : mid, end, inserted);
     return Join(left, n->key, here ? mid->second : n->value, right);
+  }
+  static void FindSortedRec(const Node* n, const Key* begin, const Key* end, const Key* base,
+                            const V** found) {
+    while (n && begin != end) {
+      const Key* lo = std::lower_bound(begin, end, n->key);
+      const Key* hi = lo;
+      while (hi != end && *hi == n->key) found[hi++ - base] = n->value.get();
+      // Recurse into the smaller half-batch, loop on the other.
+      if (lo - begin < end - hi) {
+        FindSortedRec(n->left.get(), begin, lo, base, found);
+        begin = hi;
+        n = n->right.get();
+      } else {
+        FindSortedRec(n->right.get(), hi, end, base, found);
+        end = lo;
+        n = n->left.get();
+      }
+    }
   }
   // Removes the minimum of a non-empty tree, returning it in *min.
   static NodePtr EraseMin(const NodePtr& n, NodePtr* min) {

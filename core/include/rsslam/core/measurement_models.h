@@ -65,5 +65,8 @@ struct Prediction {
 // want_pose_jacobian (the FastSLAM 1.0 update does not need it).
 Prediction Predict(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
                    bool want_pose_jacobian = false);
+// Predict(...).visible without the Jacobians (FastSLAM's count of landmarks
+// in view but not observed).
+bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c);
 
 }  // namespace rsslam

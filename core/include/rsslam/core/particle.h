@@ -4,7 +4,9 @@
 // the copies changes them (landmark_map.h).
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "rsslam/core/landmark_map.h"
 #include "rsslam/core/se3.h"
@@ -36,6 +38,20 @@ std::shared_ptr<const PoseHistory> ExtendHistory(std::shared_ptr<const PoseHisto
 // Oldest first.
 Trajectory HistoryToTrajectory(const PoseHistory* newest);
 
+// A landmark whose track the frontend saw in the last active_window frames
+// but not in the newest one, with the frames since then in which this
+// particle predicted it in view. FastSLAM's deletion test adds that count to
+// Landmark::num_predicted; keeping it here and not in the map means an
+// unobserved landmark is not copied (with its tree path) every frame, only
+// when it is seen again, leaves the window or is deleted.
+struct UnobservedLandmark {
+  int64_t id = 0;
+  // The particle's map value, which does not change while the landmark is
+  // unobserved; nullptr when this particle has no such landmark.
+  const Landmark* landmark = nullptr;
+  int32_t predicted_since_seen = 0;
+};
+
 struct Particle {
   SE3 T_w_c;
   // Body-frame twist per second, xi = Log(T_prev^-1 T_w_c) / dt ([rho; phi]).
@@ -43,6 +59,9 @@ struct Particle {
   double log_weight = 0;
   LandmarkMap map;
   std::shared_ptr<const PoseHistory> history;
+  // Ascending id; rebuilt every frame and shared by the particles resampled
+  // from this one (their maps share the values it points to).
+  std::shared_ptr<const std::vector<UnobservedLandmark>> unobserved;
 };
 
 }  // namespace rsslam
