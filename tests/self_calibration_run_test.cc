@@ -7,6 +7,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iterator>
+#include <vector>
 
 #include "rsslam/experiments/config.h"
 #include "rsslam/experiments/json.h"
@@ -17,14 +19,16 @@ namespace rsslam {
 namespace {
 
 namespace fs = std::filesystem;
+using ::rsslam::testing::ReadText;
 using ::rsslam::testing::TempDir;
 using ::rsslam::testing::WriteText;
 
 Json RunAndReadMetrics(const std::string& config_text, const fs::path& out,
-                       const std::string& base_dir = ".") {
+                       const std::string& base_dir = ".", const std::string& cache_dir = "") {
   const ExperimentConfig config = ParseExperimentConfig(config_text, "run.yaml", base_dir);
   RunOptions options;
   options.out_dir = out.string();
+  options.cache_dir = cache_dir;
   options.handle_signals = false;
   EXPECT_EQ(RunExperiment(config, options).status, RunStatus::kFinished);
   return ReadJsonFile((out / "metrics.json").string());
@@ -91,6 +95,62 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   EXPECT_LT(scale_plain, 0.93) << "the published calibration's scale error is gone?";
   EXPECT_LT(std::abs(scale_calibrated - 1), 0.5 * std::abs(scale_plain - 1));
   EXPECT_LT(Number(calibrated, "ate_se3.rmse"), Number(plain, "ate_se3.rmse"));
+}
+
+// The cache of the pass (`rsslam run --cache`, shared by a sweep's runs): a
+// run with another estimator reuses the entry and gives the same output as
+// without the cache; another frontend, or a damaged entry, runs the pass.
+TEST(SelfCalibrationRun, CachedPassGivesTheSameRunAndIsKeyedByTheFrontend) {
+  RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
+  TempDir tmp;
+  const std::string dataset = "dataset: {kind: kitti, path: " + kitti.string() +
+                              ", sequence: \"06\", sensor: stereo, max_frames: 12}\n"
+                              "self_calibration: {frames: 12}\n"
+                              "output: {progress: false, map_ply: false}\n";
+  const std::string one = dataset + "estimator: {proposal: rs_stereo_3pt_single, "
+                                    "fastslam: {num_particles: 2}}\n";
+  const std::string other = dataset + "estimator: {proposal: rs_stereo_3pt, "
+                                      "fastslam: {num_particles: 3}}\nseeds: {filter: 4}\n";
+  const fs::path cache = tmp.path() / "cache";
+  auto manifest = [&](const char* run) {
+    return ReadJsonFile((tmp.path() / run / "manifest.json").string());
+  };
+  auto from_cache = [&](const char* run) {
+    const Json* hit = manifest(run).FindPath("self_calibration.from_cache");
+    EXPECT_NE(hit, nullptr) << run;
+    return hit && hit->AsBool();
+  };
+  const Json plain = RunAndReadMetrics(one, tmp.path() / "plain");
+  EXPECT_EQ(manifest("plain").FindPath("self_calibration.from_cache"), nullptr);
+  const Json first = RunAndReadMetrics(one, tmp.path() / "first", ".", cache.string());
+  EXPECT_FALSE(from_cache("first"));
+  const Json again = RunAndReadMetrics(one, tmp.path() / "again", ".", cache.string());
+  EXPECT_TRUE(from_cache("again"));
+  const Json estimator = RunAndReadMetrics(other, tmp.path() / "estimator", ".", cache.string());
+  EXPECT_TRUE(from_cache("estimator"));
+  for (const Json* m : {&first, &again, &estimator})
+    EXPECT_EQ(*m->Find("self_calibration"), *plain.Find("self_calibration"));
+  for (const char* file : {"trajectory.tum", "steps.csv"}) {
+    const std::string expected = ReadText(tmp.path() / "plain" / file);
+    EXPECT_EQ(ReadText(tmp.path() / "first" / file), expected) << file;
+    EXPECT_EQ(ReadText(tmp.path() / "again" / file), expected) << file;
+  }
+  std::vector<fs::path> entries;
+  for (const auto& e : fs::directory_iterator(cache / "self_calibration")) entries.push_back(e.path());
+  ASSERT_EQ(entries.size(), 1u);
+
+  // Another frontend is another entry.
+  RunAndReadMetrics(one + "frontend: {features: {num_features: 800}}\n", tmp.path() / "frontend",
+                    ".", cache.string());
+  EXPECT_FALSE(from_cache("frontend"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(cache / "self_calibration"), {}), 2);
+
+  // A damaged entry is a miss, and is written anew.
+  WriteText(entries[0], "{\"key\": ");
+  RunAndReadMetrics(one, tmp.path() / "damaged", ".", cache.string());
+  EXPECT_FALSE(from_cache("damaged"));
+  RunAndReadMetrics(one, tmp.path() / "repaired", ".", cache.string());
+  EXPECT_TRUE(from_cache("repaired"));
 }
 
 }  // namespace

@@ -21,6 +21,7 @@ struct RunArgs {
   std::string out;
   std::vector<std::string> set;
   bool quiet = false;
+  std::string cache;
 };
 
 ExperimentConfig LoadWithOverrides(const RunArgs& args) {
@@ -52,14 +53,22 @@ const bool kRegistered = RegisterCommand(
        sub->add_option("--out", args->out, "output folder")->required();
        sub->add_option("--set", args->set, "override an option: PATH=VALUE (repeatable)");
        sub->add_flag("--quiet", args->quiet, "no progress bar");
+       sub->add_option("--cache", args->cache,
+                       "reuse the self-calibration pass of an earlier run with the same dataset, "
+                       "frontend and self_calibration (kept in DIR; rsslam sweep passes its own)");
        return [args] {
          const ExperimentConfig config = LoadWithOverrides(*args);
          RunOptions options;
          options.out_dir = args->out;
+         options.cache_dir = args->cache;
          options.command_line = {"rsslam", "run", args->config, "--out", args->out};
          for (const std::string& s : args->set) {
            options.command_line.push_back("--set");
            options.command_line.push_back(s);
+         }
+         if (!args->cache.empty()) {
+           options.command_line.push_back("--cache");
+           options.command_line.push_back(args->cache);
          }
          options.progress = args->quiet ? nullptr : &std::cerr;
          options.progress_is_terminal = isatty(STDERR_FILENO) != 0;

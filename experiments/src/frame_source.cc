@@ -1,13 +1,22 @@
 #include "rsslam/experiments/frame_source.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <future>
+#include <sstream>
 #include <stdexcept>
 #include <unordered_map>
 #include <utility>
 
 #include "rsslam/core/errors.h"
+#include "rsslam/experiments/config_options.h"
+#include "rsslam/experiments/config_schema.h"
+#include "rsslam/experiments/json.h"
 #include "rsslam/experiments/run_outputs.h"
 #include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/sim/feature_simulator.h"
@@ -175,22 +184,125 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
   return e;
 }
 
+// This program's file, size and modification time: a rebuilt rsslam may
+// calibrate differently, so its cache entries must not be reused.
+std::string ProgramIdentity() {
+  char path[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", path, sizeof(path) - 1);
+  if (n <= 0) return "unknown";
+  path[n] = '\0';
+  struct stat st {};
+  if (::stat(path, &st) != 0) return path;
+  std::ostringstream id;
+  id << path << ' ' << st.st_size << ' ' << st.st_mtim.tv_sec << '.' << st.st_mtim.tv_nsec;
+  return id.str();
+}
+
+// Everything the calibration pass reads: the dataset, frontend and
+// self_calibration sections, the simulator's seeds and world file (by
+// content), and the program. The estimator's options and seeds.filter are
+// left out, so the runs of a sweep over proposals, particles and filter
+// seeds share a pass.
+std::string CalibrationCacheKey(const ExperimentConfig& config) {
+  ExperimentConfig copy = config;
+  copy.seeds.filter = 0;
+  ConfigSchema schema(&copy, [](Binder& b, ExperimentConfig* c) {
+    b.Section("dataset", &c->dataset, BindDatasetConfig);
+    b.Section("frontend", &c->frontend, BindFrontendOptions);
+    b.Section("self_calibration", &c->self_calibration, BindDisparityOffsetOptions);
+    b.Section("seeds", &c->seeds, BindSeedsConfig);
+  });
+  std::string key = schema.ToYaml();
+  key += "# program: " + ProgramIdentity() + "\n";
+  if (config.dataset.kind == DatasetSource::kSim) {
+    std::ifstream world(config.dataset.reader.path, std::ios::binary);
+    key += "# world file:\n" + std::string(std::istreambuf_iterator<char>(world), {});
+  }
+  return key;
+}
+
+uint64_t Fnv1a64(const std::string& text) {
+  uint64_t h = 1469598103934665603ull;
+  for (const unsigned char c : text) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+// The pass's estimate from CACHE_DIR/self_calibration/HASH.json when an
+// entry with the same key is there, else from the pass (then stored). The
+// entry holds the whole key, so a hash collision is a miss. Two runs that
+// miss at once both compute it and store the same entry.
+DisparityOffsetEstimate CachedCalibration(const ExperimentConfig& config,
+                                          const std::string& cache_dir,
+                                          const std::function<DisparityOffsetEstimate()>& compute,
+                                          std::string* cache_file, bool* from_cache) {
+  const std::string key = CalibrationCacheKey(config);
+  char name[32];
+  std::snprintf(name, sizeof(name), "%016llx.json",
+                static_cast<unsigned long long>(Fnv1a64(key)));
+  const fs::path dir = fs::path(cache_dir) / "self_calibration";
+  const fs::path file = dir / name;
+  *cache_file = file.string();
+  *from_cache = false;
+  std::ifstream in(file);
+  if (in) {
+    std::stringstream text;
+    text << in.rdbuf();
+    try {
+      const Json entry = ParseJson(text.str(), file.string());
+      const Json* k = entry.Find("key");
+      const Json* e = entry.Find("estimate");
+      if (k && k->is_string() && k->AsString() == key && e) {
+        *from_cache = true;
+        return SelfCalibrationFromJson(*e);
+      }
+    } catch (const std::exception&) {
+      // A damaged entry is a miss; the pass below replaces it.
+    }
+  }
+  const DisparityOffsetEstimate estimate = compute();
+  Json entry = Json::Object();
+  entry.Set("key", key);
+  entry.Set("estimate", SelfCalibrationJson(estimate));
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  // A name of this process's own, so two writers never share a file.
+  const fs::path tmp = dir / (std::string(name) + "." + std::to_string(::getpid()) + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << entry.Dump() << '\n';
+    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, file, ec);
+  if (ec) throw std::runtime_error("cannot write " + file.string() + ": " + ec.message());
+  return estimate;
+}
+
 // The frontend of an image source: with self_calibration.frames > 0, after
 // the calibration pass, with its offset (the estimate goes to *info).
 std::unique_ptr<Frontend> ImageFrontend(const ExperimentConfig& config,
                                         const DatasetCalibration& calibration,
                                         const std::function<Frame(size_t)>& load,
-                                        SourceInfo* info) {
+                                        const std::string& cache_dir, SourceInfo* info) {
   FrontendOptions options = FrontendFor(config);
   if (config.self_calibration.frames > 0 && calibration.stereo) {
-    info->self_calibration = CalibrateDisparityOffset(config, calibration, load, info->frames);
+    const size_t frames = info->frames;
+    auto compute = [&] { return CalibrateDisparityOffset(config, calibration, load, frames); };
+    if (cache_dir.empty()) {
+      info->self_calibration = compute();
+    } else {
+      std::string file;
+      bool hit = false;
+      info->self_calibration = CachedCalibration(config, cache_dir, compute, &file, &hit);
+      info->self_calibration_cache = SourceInfo::CalibrationCache{file, hit};
+    }
     if (info->self_calibration->success)
       options.stereo.disparity_offset_px = info->self_calibration->offset_px;
   }
   return CreateFrontend(options, calibration);
 }
 
-std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, SourceOutput output) {
+std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, SourceOutput output,
+                                               const std::string& cache_dir) {
   std::unique_ptr<Dataset> opened;
   try {
     opened = OpenDataset(config.dataset.ReaderOptions());
@@ -217,7 +329,8 @@ std::unique_ptr<FrameSource> OpenDatasetSource(const ExperimentConfig& config, S
   info.calibration = calibration;
   auto load = [dataset](size_t i) { return dataset->Load(i); };
   auto frontend = output == SourceOutput::kImages ? nullptr
-                                                  : ImageFrontend(config, calibration, load, &info);
+                                                  : ImageFrontend(config, calibration, load,
+                                                                  cache_dir, &info);
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
 
@@ -255,7 +368,8 @@ std::string SimName(const std::string& world_path) {
 }
 
 std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& config,
-                                                   SourceOutput output) {
+                                                   SourceOutput output,
+                                                   const std::string& cache_dir) {
   auto sim = std::make_shared<const Simulation>(SimulationFor(config));
   const SimulationOptions& o = sim->options();
   const DatasetCalibration calibration = SimulationCalibration(o);
@@ -272,7 +386,8 @@ std::unique_ptr<FrameSource> OpenRenderedSimSource(const ExperimentConfig& confi
   info.calibration = calibration;
   auto load = [sim](size_t i) { return ToDatasetFrame(sim->Render(i)); };
   auto frontend = output == SourceOutput::kImages ? nullptr
-                                                  : ImageFrontend(config, calibration, load, &info);
+                                                  : ImageFrontend(config, calibration, load,
+                                                                  cache_dir, &info);
   return std::make_unique<ImageSource>(std::move(info), std::move(frontend), load);
 }
 
@@ -318,9 +433,51 @@ std::unique_ptr<FrameSource> OpenFeatureSimSource(const ExperimentConfig& config
 
 }  // namespace
 
-std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config, SourceOutput output) {
-  if (config.dataset.kind != DatasetSource::kSim) return OpenDatasetSource(config, output);
-  if (config.dataset.sim.render) return OpenRenderedSimSource(config, output);
+// metrics.json and manifest.json "self_calibration", and the cache entry.
+Json SelfCalibrationJson(const DisparityOffsetEstimate& e) {
+  Json j = Json::Object();
+  j.Set("success", e.success);
+  if (!e.success) j.Set("reason", e.reason);
+  j.Set("disparity_offset_px", e.offset_px);
+  j.Set("std_px", e.std_px);
+  j.Set("converged", e.converged);
+  j.Set("at_range_edge", e.at_range_edge);
+  j.Set("rounds", static_cast<unsigned long>(e.rounds));
+  j.Set("frames", static_cast<unsigned long>(e.frames));
+  j.Set("pairs", static_cast<unsigned long>(e.pairs_used));
+  j.Set("points", static_cast<unsigned long>(e.points_used));
+  j.Set("rms_at_zero_px", e.rms_at_zero_px);
+  j.Set("rms_at_offset_px", e.rms_at_offset_px);
+  return j;
+}
+
+DisparityOffsetEstimate SelfCalibrationFromJson(const Json& j) {
+  auto get = [&](const char* key) -> const Json& {
+    const Json* v = j.Find(key);
+    if (!v) throw std::runtime_error(std::string("self_calibration: no ") + key);
+    return *v;
+  };
+  DisparityOffsetEstimate e;
+  e.success = get("success").AsBool();
+  if (!e.success) e.reason = get("reason").AsString();
+  e.offset_px = get("disparity_offset_px").AsNumber();
+  e.std_px = get("std_px").AsNumber();
+  e.converged = get("converged").AsBool();
+  e.at_range_edge = get("at_range_edge").AsBool();
+  e.rounds = static_cast<int>(get("rounds").AsInteger());
+  e.frames = static_cast<int>(get("frames").AsInteger());
+  e.pairs_used = static_cast<int>(get("pairs").AsInteger());
+  e.points_used = static_cast<int>(get("points").AsInteger());
+  e.rms_at_zero_px = get("rms_at_zero_px").AsNumber();
+  e.rms_at_offset_px = get("rms_at_offset_px").AsNumber();
+  return e;
+}
+
+std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config, SourceOutput output,
+                                             const std::string& cache_dir) {
+  if (config.dataset.kind != DatasetSource::kSim)
+    return OpenDatasetSource(config, output, cache_dir);
+  if (config.dataset.sim.render) return OpenRenderedSimSource(config, output, cache_dir);
   if (output == SourceOutput::kImages)
     throw InputError("dataset.sim.render", 0,
                      std::string("estimator.kind: ") + ToString(config.estimator.kind) +

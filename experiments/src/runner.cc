@@ -124,26 +124,10 @@ Json TrajectoryMetrics(const std::vector<SE3>& reference, const std::vector<SE3>
   return m;
 }
 
-// metrics.json "self_calibration": the calibration pass's estimate.
-Json SelfCalibrationJson(const DisparityOffsetEstimate& e) {
-  Json j = Json::Object();
-  j.Set("success", e.success);
-  if (!e.success) j.Set("reason", e.reason);
-  j.Set("disparity_offset_px", e.offset_px);
-  j.Set("std_px", e.std_px);
-  j.Set("converged", e.converged);
-  j.Set("rounds", static_cast<unsigned long>(e.rounds));
-  j.Set("frames", static_cast<unsigned long>(e.frames));
-  j.Set("pairs", static_cast<unsigned long>(e.pairs_used));
-  j.Set("points", static_cast<unsigned long>(e.points_used));
-  j.Set("rms_at_zero_px", e.rms_at_zero_px);
-  j.Set("rms_at_offset_px", e.rms_at_offset_px);
-  return j;
-}
-
 RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& options) {
   // Everything that can fail on bad input happens before the folder exists.
-  std::unique_ptr<FrameSource> source = OpenFrameSource(config, EstimatorInput(config));
+  std::unique_ptr<FrameSource> source =
+      OpenFrameSource(config, EstimatorInput(config), options.cache_dir);
   const SourceInfo& info = source->info();
   std::unique_ptr<RunEstimator> estimator = CreateEstimator(config, info);
 
@@ -157,7 +141,12 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   outputs.SetManifestField("estimator", ToString(config.estimator.kind));
   if (info.self_calibration) {
     const DisparityOffsetEstimate& e = *info.self_calibration;
-    outputs.SetManifestField("self_calibration", SelfCalibrationJson(e));
+    Json manifest_entry = SelfCalibrationJson(e);
+    if (info.self_calibration_cache) {
+      manifest_entry.Set("cache_file", info.self_calibration_cache->file);
+      manifest_entry.Set("from_cache", info.self_calibration_cache->hit);
+    }
+    outputs.SetManifestField("self_calibration", manifest_entry);
     if (options.progress && config.output.progress) {
       std::ostringstream line;
       line.precision(3);

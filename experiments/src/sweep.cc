@@ -400,7 +400,11 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
   WriteSweepIndex(sweep, options.out_dir);
 
   std::vector<std::string> command = options.command;
-  if (command.empty()) command = {SelfExecutable(), "run", "{config}", "--out", "{out}"};
+  // The runs share one cache: a pass that only depends on the dataset and
+  // frontend (the stereo self-calibration) runs once per sequence.
+  if (command.empty())
+    command = {SelfExecutable(), "run", "{config}", "--out", "{out}", "--cache",
+               (fs::path(options.out_dir) / "cache").string()};
 
   SweepResult result;
   result.runs.resize(sweep.runs.size());

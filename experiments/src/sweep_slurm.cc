@@ -439,7 +439,11 @@ SlurmSubmitResult SubmitSweepToSlurm(const Sweep& sweep, const SlurmOptions& giv
   if (ec)
     throw std::runtime_error("cannot create " + (slurm / "logs").string() + ": " + ec.message());
   std::vector<std::string> command = options.command;
-  if (command.empty()) command = {SelfExecutable(), "run", "{config}", "--out", "{out}"};
+  // The runs share one cache: a pass that only depends on the dataset and
+  // frontend (the stereo self-calibration) runs once per sequence.
+  if (command.empty())
+    command = {SelfExecutable(), "run", "{config}", "--out", "{out}", "--cache",
+               (fs::path(options.out_dir) / "cache").string()};
 
   SlurmSubmitResult result;
   const SweepStatus status = CheckSweep(options.out_dir, &sweep, options.squeue);

@@ -20,6 +20,7 @@
 #include "rsslam/core/trajectory.h"
 #include "rsslam/core/trajectory_io.h"
 #include "rsslam/experiments/config.h"
+#include "rsslam/experiments/json.h"
 #include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/frontend.h"
 
@@ -40,6 +41,13 @@ struct SourceInfo {
   // The calibration pass's answer, when self_calibration.frames > 0; its
   // offset is in the frontend's options when it succeeded.
   std::optional<DisparityOffsetEstimate> self_calibration;
+  // With a cache directory: the entry's file, and whether the estimate came
+  // from it (no pass ran) or from this run's pass.
+  struct CalibrationCache {
+    std::string file;
+    bool hit = false;
+  };
+  std::optional<CalibrationCache> self_calibration_cache;
 };
 
 struct SourceFrame {
@@ -78,7 +86,17 @@ enum class SourceOutput { kMeasurements, kImages };
 // Opens the dataset or builds the simulation the config names and checks
 // it (files, calibration, sensor). Throws InputError naming the config key
 // or the file for anything wrong, before any frame is processed.
+// cache_dir (optional): the self-calibration pass's estimate is reused from
+// there when the dataset, frontend and self_calibration sections, the
+// simulator's seeds and the program are the same, and stored there otherwise
+// (CACHE_DIR/self_calibration/*.json). The estimate is the same either way.
 std::unique_ptr<FrameSource> OpenFrameSource(const ExperimentConfig& config,
-                                             SourceOutput output = SourceOutput::kMeasurements);
+                                             SourceOutput output = SourceOutput::kMeasurements,
+                                             const std::string& cache_dir = "");
+
+// The self-calibration estimate as metrics.json writes it, and back (throws
+// std::runtime_error for a missing member).
+Json SelfCalibrationJson(const DisparityOffsetEstimate& estimate);
+DisparityOffsetEstimate SelfCalibrationFromJson(const Json& json);
 
 }  // namespace rsslam

@@ -30,6 +30,9 @@ struct RunOptions {
   // terminal gets a line redrawn in place, anything else a line every 10%.
   std::ostream* progress = nullptr;
   bool progress_is_terminal = false;
+  // Reuse of deterministic preparation across runs (OpenFrameSource's
+  // cache_dir); empty: none.
+  std::string cache_dir;
 };
 
 struct RunResult {
