@@ -107,6 +107,54 @@ TEST(Matching, LinearBinaryIndexGivesTheExactKNearest) {
   }
 }
 
+// The tracker's one-pass search gives what its two searches gave: the
+// forward k nearest and, per train row, the nearest query (ties: lower
+// index); binary rows by the one-pass scan, float rows by two indexes.
+TEST(Matching, KnnWithReverseBestEqualsTheTwoSearches) {
+  std::mt19937 rng(4);
+  cv::Mat train = RandomBinary(250, &rng);
+  cv::Mat query = Perturb(train.rowRange(0, 120), 30, &rng);
+  // Ties both ways: two equal queries (the lower index must win the train
+  // row) and two equal train rows.
+  query.row(3).copyTo(query.row(50));
+  train.row(7).copyTo(train.row(90));
+  IndexOptions linear;
+  linear.type = IndexType::kLinear;
+  std::vector<int> reverse;
+  const auto knn =
+      KnnSearchWithReverseBest(train, query, DescriptorKind::kBinary, linear, 4, &reverse);
+  const auto expected_knn =
+      DescriptorIndex::Create(train, DescriptorKind::kBinary, linear)->KnnSearch(query, 4);
+  const auto expected_reverse = ReverseBestMatches(
+      train, *DescriptorIndex::Create(query, DescriptorKind::kBinary, linear));
+  ASSERT_EQ(knn.size(), expected_knn.size());
+  for (size_t q = 0; q < knn.size(); ++q) {
+    ASSERT_EQ(knn[q].size(), expected_knn[q].size());
+    for (size_t j = 0; j < knn[q].size(); ++j) {
+      EXPECT_EQ(knn[q][j].index, expected_knn[q][j].index);
+      EXPECT_EQ(knn[q][j].distance, expected_knn[q][j].distance);
+    }
+  }
+  EXPECT_EQ(reverse, expected_reverse);
+  EXPECT_EQ(reverse[3], 3);  // query 50 equals query 3: the lower index keeps train row 3
+  // Train rows nobody is near still get their nearest query.
+  EXPECT_EQ(std::count(reverse.begin(), reverse.end(), -1), 0);
+
+  std::normal_distribution<float> n(0, 1);
+  cv::Mat ftrain(80, 16, CV_32F), fquery(30, 16, CV_32F);
+  for (cv::Mat* m : {&ftrain, &fquery})
+    for (int r = 0; r < m->rows; ++r)
+      for (int c = 0; c < 16; ++c) m->at<float>(r, c) = n(rng);
+  const auto fknn = KnnSearchWithReverseBest(ftrain, fquery, DescriptorKind::kFloat, linear, 2,
+                                             &reverse);
+  const auto fexpected = ReverseBestMatches(
+      ftrain, *DescriptorIndex::Create(fquery, DescriptorKind::kFloat, linear));
+  EXPECT_EQ(reverse, fexpected);
+  ASSERT_EQ(fknn.size(), 30u);
+  EXPECT_EQ(fknn[0][0].index,
+            DescriptorIndex::Create(ftrain, DescriptorKind::kFloat, linear)->KnnSearch(fquery, 2)[0][0].index);
+}
+
 TEST(Matching, KdTreeMatchesFloatDescriptorsAndRatioTestDropsAmbiguousOnes) {
   std::mt19937 rng(2);
   std::normal_distribution<float> n(0, 1);

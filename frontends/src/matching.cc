@@ -125,7 +125,20 @@ class BinaryLinearIndex : public DescriptorIndex {
   int size() const override { return rows_; }
 
   std::vector<std::vector<Neighbor>> KnnSearch(const cv::Mat& queries, int k) const override {
+    return Search(queries, k, nullptr);
+  }
+
+  // KnnSearch, and with `reverse_best` the nearest query of every indexed
+  // row from the same distances (ties: the lower query index, as a
+  // KnnSearch(rows, 1) on an index of the queries finds).
+  std::vector<std::vector<Neighbor>> Search(const cv::Mat& queries, int k,
+                                            std::vector<int>* reverse_best) const {
     std::vector<std::vector<Neighbor>> out(queries.rows);
+    std::vector<uint32_t> reverse_distance;
+    if (reverse_best) {
+      reverse_best->assign(rows_, -1);
+      reverse_distance.assign(rows_, std::numeric_limits<uint32_t>::max());
+    }
     if (rows_ == 0 || queries.rows == 0 || k <= 0) return out;
     if (queries.cols != bytes_ || queries.type() != CV_8UC1)
       throw std::invalid_argument("query descriptors differ in width or type from the index");
@@ -137,6 +150,14 @@ class BinaryLinearIndex : public DescriptorIndex {
       std::fill(q.begin(), q.end(), 0);
       std::memcpy(q.data(), queries.ptr(i), bytes_);
       HammingDistances(data_.data(), rows_, words_, q.data(), d.data());
+      if (reverse_best) {
+        for (int j = 0; j < rows_; ++j) {
+          if (d[j] < reverse_distance[j]) {
+            reverse_distance[j] = d[j];
+            (*reverse_best)[j] = i;
+          }
+        }
+      }
       // Insertion into the k best, nearest first: k is a handful.
       best.clear();
       for (int j = 0; j < rows_; ++j) {
@@ -160,22 +181,46 @@ class BinaryLinearIndex : public DescriptorIndex {
   std::vector<uint64_t> data_;  // rows padded to whole 64-bit words
 };
 
+IndexType ResolvedType(IndexType type, DescriptorKind kind) {
+  if (type != IndexType::kAuto) return type;
+  return kind == DescriptorKind::kBinary ? IndexType::kLinear : IndexType::kKdTree;
+}
+
 }  // namespace
+
+std::vector<std::vector<Neighbor>> KnnSearchWithReverseBest(const cv::Mat& train,
+                                                            const cv::Mat& queries,
+                                                            DescriptorKind kind,
+                                                            const IndexOptions& options, int k,
+                                                            std::vector<int>* reverse_best) {
+  if (kind == DescriptorKind::kBinary && ResolvedType(options.type, kind) == IndexType::kLinear &&
+      train.type() == CV_8UC1) {
+    std::string error;
+    if (!options.IsValid(&error)) throw std::invalid_argument(error);
+    return BinaryLinearIndex(train).Search(queries, k, reverse_best);
+  }
+  const auto train_index = DescriptorIndex::Create(train, kind, options);
+  auto knn = train_index->KnnSearch(queries, k);
+  const auto query_index = DescriptorIndex::Create(queries, kind, options);
+  reverse_best->assign(train.rows, -1);
+  const auto back = query_index->KnnSearch(train, 1);
+  for (int t = 0; t < train.rows; ++t)
+    if (!back[t].empty()) (*reverse_best)[t] = back[t][0].index;
+  return knn;
+}
 
 std::unique_ptr<DescriptorIndex> DescriptorIndex::Create(const cv::Mat& descriptors,
                                                          DescriptorKind kind,
                                                          const IndexOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument(error);
-  IndexType type = options.type;
+  const IndexType type = ResolvedType(options.type, kind);
   // Binary: an exact linear scan, not LSH. FLANN seeds its LSH tables from
   // std::random_device (lsh_table.h), so runs on images could not be
   // repeated bit for bit; and at a frontend's sizes (hundreds to a few
   // thousand descriptors) the exact scan measured faster (10.6 against
   // 13.0 ms a frame, 500 ORB features, rendered stereo room, with FLANN's
   // own linear index; BinaryLinearIndex above is faster still).
-  if (type == IndexType::kAuto)
-    type = kind == DescriptorKind::kBinary ? IndexType::kLinear : IndexType::kKdTree;
   if (kind == DescriptorKind::kBinary) {
     if (!descriptors.empty() && descriptors.type() != CV_8UC1)
       throw std::invalid_argument("binary descriptors must be CV_8U rows");

@@ -81,8 +81,15 @@ TrackingResult Tracker::Track(const std::vector<cv::KeyPoint>& keypoints,
     std::vector<cv::Point2f> query_uv(n);
     for (int i = 0; i < n; ++i) query_uv[i] = keypoints[i].pt;
 
-    const auto train_index = DescriptorIndex::Create(train, kind_, options_.matcher.index);
-    auto knn = train_index->KnnSearch(descriptors, 4);
+    // The bijective filter's backward search comes with the forward one.
+    std::vector<int> reverse_best;
+    std::vector<std::vector<Neighbor>> knn;
+    if (options_.filters.bijective) {
+      knn = KnnSearchWithReverseBest(train, descriptors, kind_, options_.matcher.index, 4,
+                                     &reverse_best);
+    } else {
+      knn = DescriptorIndex::Create(train, kind_, options_.matcher.index)->KnnSearch(descriptors, 4);
+    }
     // A runner-up at the best's position (the same corner detected at
     // another ORB octave) is no ambiguity: the ratio test compares with the
     // best neighbour elsewhere.
@@ -105,11 +112,6 @@ TrackingResult Tracker::Track(const std::vector<cv::KeyPoint>& keypoints,
 
     MatchFilterReport report;
     report.stages.push_back({"ratio", with_neighbour, static_cast<int>(matches.size())});
-    std::vector<int> reverse_best;
-    if (options_.filters.bijective) {
-      const auto query_index = DescriptorIndex::Create(descriptors, kind_, options_.matcher.index);
-      reverse_best = ReverseBestMatches(train, *query_index);
-    }
     const MatchGeometry g{&query_uv, &train_uv, image_size, image_size};
     r.filters = ApplyMatchFilters(options_.filters, g, &reverse_best, &matches, std::move(report));
     if (options_.max_flow_px > 0) {

@@ -61,6 +61,18 @@ class DescriptorIndex {
   virtual std::vector<std::vector<Neighbor>> KnnSearch(const cv::Mat& queries, int k) const = 0;
 };
 
+// The k nearest `train` rows of every query row, and for every train row its
+// nearest query row (-1 when none) in *reverse_best: a tracker's match and
+// its bijective cross-check. With binary descriptors and the exact linear
+// scan both come from one pass over the distances, the same answers as two
+// DescriptorIndex searches (ties: the lower index); otherwise it makes the
+// two indexes.
+std::vector<std::vector<Neighbor>> KnnSearchWithReverseBest(const cv::Mat& train,
+                                                            const cv::Mat& queries,
+                                                            DescriptorKind kind,
+                                                            const IndexOptions& options, int k,
+                                                            std::vector<int>* reverse_best);
+
 struct MatcherOptions {
   IndexOptions index;
   // Lowe's ratio test: keep when best < ratio * second best; 1 disables it.
