@@ -2,10 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include <opencv2/core.hpp>
+
+#include "rsslam/core/hamming.h"
 
 namespace rsslam {
 
@@ -64,6 +69,15 @@ std::vector<StereoMatch> StereoMatcher::Match(const cv::Mat& left_image, const F
     const int r = std::clamp(static_cast<int>(std::lround(right.keypoints[j].pt.y)), 0, rows - 1);
     by_row[r].push_back(j);
   }
+  // ORB rows (256 bits) as words for the popcnt kernel; cv::norm costs more
+  // in its checks than in the 32 bytes it compares.
+  const bool words256 = binary && left.descriptors.cols == 32 && right.descriptors.cols == 32;
+  std::vector<uint64_t> right_words, left_words(4);
+  if (words256) {
+    right_words.resize(4 * right.size());
+    for (int j = 0; j < static_cast<int>(right.size()); ++j)
+      std::memcpy(&right_words[4 * j], right.descriptors.ptr(j), 32);
+  }
   std::vector<StereoMatch> candidates;
   for (int i = 0; i < static_cast<int>(left.size()); ++i) {
     const cv::Point2f pl = left.keypoints[i].pt;
@@ -75,6 +89,7 @@ std::vector<StereoMatch> StereoMatcher::Match(const cv::Mat& left_image, const F
     float best = std::numeric_limits<float>::max(), second = best;
     int best_j = -1;
     const cv::Mat dl = left.descriptors.row(i);
+    if (words256) std::memcpy(left_words.data(), dl.ptr(), 32);
     for (int r = std::max(0, r0 - band); r <= std::min(rows - 1, r0 + band); ++r) {
       for (int j : by_row[r]) {
         const cv::Point2f pr = right.keypoints[j].pt;
@@ -84,8 +99,10 @@ std::vector<StereoMatch> StereoMatcher::Match(const cv::Mat& left_image, const F
         // Features of very different scales are not the same point (ORB
         // octaves; SIFT packs its octave differently and is not checked).
         if (binary && std::abs(left.keypoints[i].octave - right.keypoints[j].octave) > 1) continue;
-        const float d = static_cast<float>(cv::norm(dl, right.descriptors.row(j),
-                                                    binary ? cv::NORM_HAMMING : cv::NORM_L2));
+        const float d =
+            words256 ? static_cast<float>(HammingDistance256(left_words.data(), &right_words[4 * j]))
+                     : static_cast<float>(cv::norm(dl, right.descriptors.row(j),
+                                                   binary ? cv::NORM_HAMMING : cv::NORM_L2));
         if (d < best) {
           second = best;
           best = d;
