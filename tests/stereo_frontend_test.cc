@@ -281,6 +281,42 @@ TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
   EXPECT_LT(jump_fraction, 0.01);
 }
 
+// The right image's features on a second thread (the default) or inline:
+// the same measurements, feature for feature, frame after frame.
+TEST(StereoFrontendSim, RightImageOnASecondThreadGivesTheSameMeasurements) {
+  const Simulation sim(StreetStereo("smooth", 6));
+  DatasetCalibration calib;
+  calib.camera = sim.options().camera;
+  calib.stereo = sim.options().Rig();
+  FrontendOptions parallel;
+  parallel.features.num_features = 800;
+  ASSERT_TRUE(parallel.parallel_right_image);
+  FrontendOptions inline_options = parallel;
+  inline_options.parallel_right_image = false;
+  auto a = Frontend::Create(parallel, calib);
+  auto b = Frontend::Create(inline_options, calib);
+  int with_3d = 0;
+  for (size_t i = 0; i < sim.size(); ++i) {
+    const Frame frame = ToDatasetFrame(sim.Render(i));
+    const FrameMeasurements ma = a->Process(frame), mb = b->Process(frame);
+    ASSERT_EQ(ma.features.size(), mb.features.size()) << "frame " << i;
+    for (size_t k = 0; k < ma.features.size(); ++k) {
+      const Feature& fa = ma.features[k];
+      const Feature& fb = mb.features[k];
+      EXPECT_EQ(fa.track_id, fb.track_id);
+      EXPECT_EQ(fa.uv, fb.uv);
+      ASSERT_EQ(fa.HasStereo(), fb.HasStereo()) << "frame " << i << " feature " << k;
+      if (!fa.HasStereo()) continue;
+      ++with_3d;
+      EXPECT_EQ(fa.u_right, fb.u_right);
+      EXPECT_EQ(*fa.p_c, *fb.p_c);
+      EXPECT_EQ(fa.cov_p_c, fb.cov_p_c);
+    }
+    EXPECT_EQ(a->last_report().stereo.refined, b->last_report().stereo.refined);
+  }
+  EXPECT_GT(with_3d, 1000);
+}
+
 TEST(StereoFrontendSim, GateSkipsAStaticSegmentAndNoneOfAMovingOne) {
   for (const std::string profile : {"static", "smooth"}) {
     const Simulation sim(StreetStereo(profile, 15));

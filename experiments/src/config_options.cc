@@ -321,6 +321,8 @@ void BindFrontendOptions(Binder& b, FrontendOptions* o) {
   b.Section("stereo", &o->stereo, BindStereoMatcherOptions);
   b.Section("depth", &o->depth, BindDepthLookupOptions, "RGB-D depth lookup");
   b.Field("pixel_sigma", &o->pixel_sigma, "px, keypoint noise at octave 0");
+  b.Field("parallel_right_image", &o->parallel_right_image,
+          "stereo: right image's features on a second thread (same features)");
 }
 
 void BindFeatureSimOptions(Binder& b, FeatureSimOptions* o) {

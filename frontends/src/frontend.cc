@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <numeric>
 #include <stdexcept>
 
@@ -51,7 +52,9 @@ class MonoFrontend : public Frontend {
 class StereoFrontend : public Frontend {
  public:
   StereoFrontend(const FrontendOptions& o, const DatasetCalibration& c)
-      : Frontend(o, c), matcher_(Adjusted(o), *c.stereo) {}
+      : Frontend(o, c),
+        matcher_(Adjusted(o), *c.stereo),
+        right_extractor_(o.parallel_right_image ? FeatureExtractor::Create(o.features) : nullptr) {}
 
  protected:
   void CheckFrame(const Frame& frame) const override {
@@ -68,11 +71,20 @@ class StereoFrontend : public Frontend {
   void Measure3d(const Frame& frame, const FeatureSet& left, std::vector<Feature>* features,
                  FrameReport* report, StageTimings* timings) override {
     Stopwatch watch;
-    const FeatureSet right = extractor_->Extract(frame.right);
+    const FeatureSet right = right_.valid() ? right_.get() : extractor_->Extract(frame.right);
     const auto matches = matcher_.Match(frame.left, left, frame.right, right, &report->stereo);
     report->stereo.triangulated = matcher_.Triangulate(matches, left, features);
     report->with_3d = report->stereo.triangulated;
     timings->Add("stereo", watch.ElapsedMs());
+  }
+
+  void Start3d(const Frame& frame) override {
+    if (!right_extractor_) return;
+    if (right_.valid()) right_.wait();  // a frame that threw before Measure3d
+    // The image by value: cv::Mat shares the pixels and keeps them alive.
+    const cv::Mat image = frame.right;
+    FeatureExtractor* extractor = right_extractor_.get();
+    right_ = std::async(std::launch::async, [extractor, image] { return extractor->Extract(image); });
   }
 
  private:
@@ -83,6 +95,10 @@ class StereoFrontend : public Frontend {
     return s;
   }
   StereoMatcher matcher_;
+  // Its own extractor (Extract is not shared between threads); declared
+  // before right_, whose destructor waits for a running extraction.
+  std::unique_ptr<FeatureExtractor> right_extractor_;
+  std::future<FeatureSet> right_;
 };
 
 class RgbdFrontend : public Frontend {
@@ -171,6 +187,7 @@ FrameMeasurements Frontend::Process(const Frame& frame) {
     return m;
   }
 
+  Start3d(frame);
   FeatureSet set = extractor_->Extract(frame.left);
   if (shared_corners && options_.gate.enabled) {
     std::vector<size_t> order(set.keypoints.size());

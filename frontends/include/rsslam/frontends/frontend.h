@@ -32,6 +32,10 @@ struct FrontendOptions {
   StereoMatcherOptions stereo;
   DepthLookupOptions depth;
   double pixel_sigma = 1.0;  // px, noise of a keypoint at octave 0
+  // Stereo: the right image's features are extracted on a second thread
+  // while the left image's are extracted and tracked (the same features
+  // either way; the "stereo" stage then times only what the frame waits for).
+  bool parallel_right_image = true;
 
   bool IsValid(std::string* error) const;
 };
@@ -94,6 +98,9 @@ class Frontend {
 
   // Checks the sensor's extra images (right, depth) against the left.
   virtual void CheckFrame(const Frame& frame) const = 0;
+  // Called for a frame that passed the gate, before its left image is
+  // processed: work on the extra images that can overlap with it.
+  virtual void Start3d(const Frame&) {}
   // Adds 3D (stereo / depth) to the features of the frame; times itself.
   // `left` holds the keypoints and descriptors `features` were made from.
   virtual void Measure3d(const Frame& frame, const FeatureSet& left, std::vector<Feature>* features,
