@@ -216,6 +216,13 @@ SimulationOptions StreetStereo(const std::string& profile, int frames) {
       "street_stereo.yaml");
 }
 
+DatasetCalibration StereoCalibration(const Simulation& sim) {
+  DatasetCalibration calib;
+  calib.camera = sim.options().camera;
+  calib.stereo = sim.options().Rig();
+  return calib;
+}
+
 // True depth at uv when the 3x3 neighbourhood is smooth (not on a depth edge).
 std::optional<double> TrueDepth(const cv::Mat& true_depth, const Eigen::Vector2d& uv) {
   const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
@@ -234,9 +241,7 @@ std::optional<double> TrueDepth(const cv::Mat& true_depth, const Eigen::Vector2d
 
 TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
   const Simulation sim(StreetStereo("smooth", 30));
-  DatasetCalibration calib;
-  calib.camera = sim.options().camera;
-  calib.stereo = sim.options().Rig();
+  const DatasetCalibration calib = StereoCalibration(sim);
   FrontendOptions o;
   o.features.num_features = 1500;
   auto frontend = Frontend::Create(o, calib);
@@ -285,9 +290,7 @@ TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
 // the same measurements, feature for feature, frame after frame.
 TEST(StereoFrontendSim, RightImageOnASecondThreadGivesTheSameMeasurements) {
   const Simulation sim(StreetStereo("smooth", 6));
-  DatasetCalibration calib;
-  calib.camera = sim.options().camera;
-  calib.stereo = sim.options().Rig();
+  const DatasetCalibration calib = StereoCalibration(sim);
   FrontendOptions parallel;
   parallel.features.num_features = 800;
   ASSERT_TRUE(parallel.parallel_right_image);
@@ -320,9 +323,7 @@ TEST(StereoFrontendSim, RightImageOnASecondThreadGivesTheSameMeasurements) {
 TEST(StereoFrontendSim, GateSkipsAStaticSegmentAndNoneOfAMovingOne) {
   for (const std::string profile : {"static", "smooth"}) {
     const Simulation sim(StreetStereo(profile, 15));
-    DatasetCalibration calib;
-    calib.camera = sim.options().camera;
-    calib.stereo = sim.options().Rig();
+    const DatasetCalibration calib = StereoCalibration(sim);
     FrontendOptions options;
     options.gate.enabled = true;
     auto frontend = Frontend::Create(options, calib);
