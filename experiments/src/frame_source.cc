@@ -3,7 +3,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -18,6 +17,7 @@
 #include "rsslam/experiments/config_schema.h"
 #include "rsslam/experiments/json.h"
 #include "rsslam/experiments/run_outputs.h"
+#include "rsslam/experiments/sweep.h"
 #include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/sim/feature_simulator.h"
 #include "rsslam/frontends/sim/imu_simulator.h"
@@ -221,12 +221,6 @@ std::string CalibrationCacheKey(const ExperimentConfig& config) {
   return key;
 }
 
-uint64_t Fnv1a64(const std::string& text) {
-  uint64_t h = 1469598103934665603ull;
-  for (const unsigned char c : text) h = (h ^ c) * 1099511628211ull;
-  return h;
-}
-
 // The pass's estimate from CACHE_DIR/self_calibration/HASH.json when an
 // entry with the same key is there, else from the pass (then stored). The
 // entry holds the whole key, so a hash collision is a miss. Two runs that
@@ -236,11 +230,8 @@ DisparityOffsetEstimate CachedCalibration(const ExperimentConfig& config,
                                           const std::function<DisparityOffsetEstimate()>& compute,
                                           std::string* cache_file, bool* from_cache) {
   const std::string key = CalibrationCacheKey(config);
-  char name[32];
-  std::snprintf(name, sizeof(name), "%016llx.json",
-                static_cast<unsigned long long>(Fnv1a64(key)));
   const fs::path dir = fs::path(cache_dir) / "self_calibration";
-  const fs::path file = dir / name;
+  const fs::path file = dir / (ConfigHash(key) + ".json");
   *cache_file = file.string();
   *from_cache = false;
   std::ifstream in(file);
@@ -265,15 +256,8 @@ DisparityOffsetEstimate CachedCalibration(const ExperimentConfig& config,
   entry.Set("estimate", SelfCalibrationJson(estimate));
   std::error_code ec;
   fs::create_directories(dir, ec);
-  // A name of this process's own, so two writers never share a file.
-  const fs::path tmp = dir / (std::string(name) + "." + std::to_string(::getpid()) + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << entry.Dump() << '\n';
-    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, file, ec);
-  if (ec) throw std::runtime_error("cannot write " + file.string() + ": " + ec.message());
+  if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
+  WriteFileAtomically(file.string(), entry.Dump() + "\n");
   return estimate;
 }
 

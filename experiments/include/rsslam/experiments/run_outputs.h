@@ -37,9 +37,10 @@ RunStatus RunStatusFromString(const std::string& name);
 // Exit status of `rsslam run` after an interrupt (128 + SIGINT, as shells do).
 constexpr int kInterruptedExitStatus = 130;
 
-// Writes `contents` to PATH.tmp, flushes it to disk and renames it over
-// PATH, so a reader sees the old file or the new one, never half of one.
-// Throws std::runtime_error naming the path on an I/O failure.
+// Writes `contents` to PATH.PID.tmp, flushes it to disk and renames it over
+// PATH, so a reader sees the old file or the new one, never half of one, and
+// two processes writing one path (runs sharing a cache) never share the
+// temporary. Throws std::runtime_error naming the path on an I/O failure.
 void WriteFileAtomically(const std::string& path, const std::string& contents);
 
 // Status from DIR/manifest.json; nullopt when it is missing or unreadable.
