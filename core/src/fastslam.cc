@@ -168,10 +168,7 @@ class FastSlam::ThreadPool {
 // The frame's data association, the same for every particle.
 struct FastSlam::FrameAssociation {
   std::vector<int64_t> landmark_ids;  // per feature
-  // landmark_ids ascending (sorted_ids) and the feature of each (by_id):
-  // every particle looks them all up in one FindSorted.
-  std::vector<int64_t> sorted_ids;
-  std::vector<int> by_id;
+  std::vector<int64_t> sorted_ids;    // landmark_ids ascending
   // Every landmark id occurs at most once: updates are written back in one
   // batch (otherwise a later feature must see an earlier one's update).
   bool batch_updates = true;
@@ -298,14 +295,6 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   std::vector<LandmarkMap::Replacement> pending;
   if (batch_updates)
     pending.reserve(frame.features.size() + association.unobserved_active.size());
-  // The landmarks of the features, looked up in one pass. Erasing one id
-  // (maybe_delete) leaves the others' values where they are.
-  std::vector<const Landmark*> existing_of(frame.features.size(), nullptr);
-  if (batch_updates) {
-    std::vector<const Landmark*> found;
-    map.FindSorted(association.sorted_ids, &found);
-    for (size_t j = 0; j < found.size(); ++j) existing_of[association.by_id[j]] = found[j];
-  }
   auto store = [&](int64_t id, Landmark&& l) {
     if (batch_updates) pending.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
     else map.Set(id, std::move(l));
@@ -341,7 +330,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     Eigen::Vector3d z;
     if (!sensor_.MeasurementOf(f, &z)) continue;
     const int64_t id = association.landmark_ids[k];
-    const Landmark* existing = batch_updates ? existing_of[k] : map.Find(id);
+    const Landmark* existing = map.Find(id);
     if (!existing) {
       Landmark l;
       if (sensor_.kind == SensorKind::kMono) {
@@ -478,14 +467,9 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
   {
-    std::vector<int>& by_id = association.by_id;
-    by_id.resize(landmark_ids.size());
-    for (size_t k = 0; k < by_id.size(); ++k) by_id[k] = static_cast<int>(k);
-    std::sort(by_id.begin(), by_id.end(),
-              [&](int a, int b) { return landmark_ids[a] < landmark_ids[b]; });
     std::vector<int64_t>& observed = association.sorted_ids;
-    observed.reserve(by_id.size());
-    for (int k : by_id) observed.push_back(landmark_ids[k]);
+    observed = landmark_ids;
+    std::sort(observed.begin(), observed.end());
     association.batch_updates =
         std::adjacent_find(observed.begin(), observed.end()) == observed.end();
     std::vector<int64_t>& unobserved_active = association.unobserved_active;
