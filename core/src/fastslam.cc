@@ -168,7 +168,6 @@ class FastSlam::ThreadPool {
 // The frame's data association, the same for every particle.
 struct FastSlam::FrameAssociation {
   std::vector<int64_t> landmark_ids;  // per feature
-  std::vector<int64_t> sorted_ids;    // landmark_ids ascending
   // Every landmark id occurs at most once: updates are written back in one
   // batch (otherwise a later feature must see an earlier one's update).
   bool batch_updates = true;
@@ -467,8 +466,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
   {
-    std::vector<int64_t>& observed = association.sorted_ids;
-    observed = landmark_ids;
+    std::vector<int64_t> observed = landmark_ids;
     std::sort(observed.begin(), observed.end());
     association.batch_updates =
         std::adjacent_find(observed.begin(), observed.end()) == observed.end();
