@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <stdexcept>
 
@@ -10,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "rsslam/core/hamming.h"
+#include "rsslam/frontends/match_filters.h"  // ReverseBestMatches
 
 namespace rsslam {
 
@@ -201,11 +203,7 @@ std::vector<std::vector<Neighbor>> KnnSearchWithReverseBest(const cv::Mat& train
   }
   const auto train_index = DescriptorIndex::Create(train, kind, options);
   auto knn = train_index->KnnSearch(queries, k);
-  const auto query_index = DescriptorIndex::Create(queries, kind, options);
-  reverse_best->assign(train.rows, -1);
-  const auto back = query_index->KnnSearch(train, 1);
-  for (int t = 0; t < train.rows; ++t)
-    if (!back[t].empty()) (*reverse_best)[t] = back[t][0].index;
+  *reverse_best = ReverseBestMatches(train, *DescriptorIndex::Create(queries, kind, options));
   return knn;
 }
 
