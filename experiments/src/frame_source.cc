@@ -1,7 +1,6 @@
 #include "rsslam/experiments/frame_source.h"
 
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -187,12 +186,9 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
 // This program's file, size and modification time: a rebuilt rsslam may
 // calibrate differently, so its cache entries must not be reused.
 std::string ProgramIdentity() {
-  char path[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", path, sizeof(path) - 1);
-  if (n <= 0) return "unknown";
-  path[n] = '\0';
+  const std::string path = SelfExecutable();
   struct stat st {};
-  if (::stat(path, &st) != 0) return path;
+  if (::stat(path.c_str(), &st) != 0) return path;
   std::ostringstream id;
   id << path << ' ' << st.st_size << ' ' << st.st_mtim.tv_sec << '.' << st.st_mtim.tv_nsec;
   return id.str();

@@ -155,14 +155,6 @@ std::string ThisHost() {
   return name;
 }
 
-std::string SelfExecutable() {
-  char buffer[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
-  buffer[n] = '\0';
-  return buffer;
-}
-
 std::string Substitute(std::string text, const std::string& key, const std::string& value) {
   for (size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + value.size()))
     text.replace(at, key.size(), value);
@@ -511,6 +503,14 @@ SweepResult RunSweep(const Sweep& sweep, const SweepOptions& options) {
 }
 
 // --- The sweep folder ---------------------------------------------------------
+
+std::string SelfExecutable() {
+  char buffer[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
+  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
+  buffer[n] = '\0';
+  return buffer;
+}
 
 std::string ConfigHash(const std::string& config_yaml) { return Hex64(Fnv1a(config_yaml)); }
 

@@ -50,14 +50,6 @@ std::string Trim(const std::string& text) {
   return text.substr(begin, text.find_last_not_of(" \t\r\n") - begin + 1);
 }
 
-std::string SelfExecutable() {
-  char buffer[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
-  buffer[n] = '\0';
-  return buffer;
-}
-
 // `text` as one POSIX shell word.
 std::string ShellQuote(const std::string& text) {
   std::string out = "'";

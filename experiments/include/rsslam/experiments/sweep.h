@@ -116,6 +116,10 @@ std::string DescribeRuns(const Sweep& sweep);
 // folder's config.yaml is the one the sweep asks for now.
 std::string ConfigHash(const std::string& config_yaml);
 
+// This program's path (/proc/self/exe): the runs a sweep starts, and the
+// calibration cache's key. Throws std::runtime_error when it cannot be read.
+std::string SelfExecutable();
+
 // DIR/sweep.json: the sweep file, the axes and, for each run in expansion
 // order, its name, parameter values and config hash. Written atomically.
 void WriteSweepIndex(const Sweep& sweep, const std::string& out_dir);
