@@ -178,6 +178,81 @@ TEST(HypothesisEngine, FivePointRecoversTheMotionThroughOutliers) {
   }
 }
 
+// FivePointEstimator, recording the size and step budget of each refinement.
+class RecordingFivePoint : public FivePointEstimator {
+ public:
+  using FivePointEstimator::FivePointEstimator;
+  struct Call {
+    int inliers, max_iterations;
+  };
+  bool Refine(const std::vector<int>& inliers, double sigma_px, int max_iterations, Model* m,
+              Eigen::MatrixXd* covariance) const {
+    calls.push_back({static_cast<int>(inliers.size()), max_iterations});
+    return FivePointEstimator::Refine(inliers, sigma_px, max_iterations, m, covariance);
+  }
+  mutable std::vector<Call> calls;
+};
+
+TEST(HypothesisEngine, RefineTopScreensOnASubsetAndRefinesOnlyTheBestFully) {
+  const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.3, 1.0, 8);
+  RansacOptions options;
+  options.threshold_px = 2.0;
+  options.second_ransac = false;
+  options.local_optimization = false;  // every Refine call is the screening's or the final one's
+  options.min_iterations = 40;         // enough models to fill the 8 kept
+  options.refine_iterations = 20;
+  options.screen_inliers = 50;
+  options.screen_iterations = 3;
+  auto run = [&](int refine_top, std::vector<RecordingFivePoint::Call>* calls) {
+    options.refine_top = refine_top;
+    const RecordingFivePoint est(&pair.f_1, &pair.f_2, 500.0, FivePointSolver::kStewenius, true);
+    auto result = RunRansac(est, options);
+    *calls = est.calls;
+    return result;
+  };
+  std::vector<RecordingFivePoint::Call> all_calls, top_calls;
+  const auto all = run(0, &all_calls);
+  const auto top = run(2, &top_calls);
+  ASSERT_TRUE(all.report.success);
+  ASSERT_TRUE(top.report.success);
+
+  auto count = [](const std::vector<RecordingFivePoint::Call>& calls, int max_iterations) {
+    int n = 0;
+    for (const auto& c : calls) n += c.max_iterations == max_iterations;
+    return n;
+  };
+  // Screening: one short refinement a kept hypothesis, on at most 50 inliers.
+  const int screened = count(top_calls, 3);
+  EXPECT_EQ(screened, options.max_hypotheses);
+  for (const auto& c : top_calls) {
+    if (c.max_iterations == 3) {
+      EXPECT_LE(c.inliers, 50);
+    }
+  }
+  EXPECT_EQ(count(all_calls, 3), 0);
+  // Full refinement (up to 3 rounds each) of the 2 best only, against all 8.
+  EXPECT_LE(count(top_calls, 20), 2 * 3);
+  EXPECT_GE(count(all_calls, 20), options.max_hypotheses);
+  for (const auto& c : top_calls) {
+    if (c.max_iterations == 20) {
+      EXPECT_GT(c.inliers, 150);
+    }
+  }
+
+  ASSERT_LE(top.hypotheses.size(), 2u);
+  for (const auto& h : top.hypotheses) EXPECT_TRUE(h.refined);
+  // The same optimum as refining everything.
+  EXPECT_LT(RotationErrorDeg(top.best().model.R_1_2, all.best().model.R_1_2), 1e-3);
+  EXPECT_LT(DirectionErrorDeg(top.best().model.t_1_2, all.best().model.t_1_2), 1e-2);
+  EXPECT_EQ(top.best().inliers, all.best().inliers);
+  EXPECT_LT(RotationErrorDeg(top.best().model.R_1_2, pair.T_1_2.rotation()), 0.2);
+
+  options.refine_top = -1;
+  std::string error;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("refine_top"), std::string::npos) << error;
+}
+
 TEST(HypothesisEngine, SameSeedSameResultOtherSeedStillCorrect) {
   const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 200, 0.3, 0.5, 4);
   RelativePoseEngineOptions options;

@@ -242,14 +242,21 @@ Estimate RunOpenGv(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eig
   return e;
 }
 
+// Our engine three ways: the best hypothesis of the first RANSAC only; the
+// best 3 of its 8 kept hypotheses refined after a screening (the pose
+// estimator's setting, RansacOptions::refine_top); and the proposals' mixture
+// with the second RANSAC, every hypothesis refined.
+enum class Ours { kSingle, kScreened, kSecondRansac };
+
 Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
-                 double focal, bool second) {
+                 double focal, Ours mode) {
   Estimate e;
   RelativePoseEngineOptions options;
   options.ransac.threshold_px = 1.0;
   options.ransac.confidence = 0.999;
-  options.ransac.second_ransac = second;
-  if (!second) options.ransac.max_hypotheses = 1;  // the best hypothesis only
+  options.ransac.second_ransac = mode == Ours::kSecondRansac;
+  if (mode == Ours::kSingle) options.ransac.max_hypotheses = 1;
+  if (mode == Ours::kScreened) options.ransac.refine_top = 3;
   options.ransac.seed = 7;
   const auto t0 = Clock::now();
   const auto result = EstimateRelativePose(f1, f2, focal, options);
@@ -319,7 +326,8 @@ std::vector<std::string> RunBench(bool quick) {
                                  {"scannet", Features::kOrb, scannet},
                                  {"scannet", Features::kSift, scannet}};
   const char* methods[] = {"opencv_findEssentialMat", "opengv_stewenius_ransac", "rsslam_5pt",
-                           "rsslam_5pt_second_ransac"};
+                           "rsslam_5pt_screened_top3", "rsslam_5pt_second_ransac"};
+  constexpr int kMethods = sizeof(methods) / sizeof(methods[0]);
   std::vector<std::string> rows;
   std::cout << std::left << std::setw(9) << "dataset" << std::setw(6) << "feat" << std::setw(27)
             << "method" << std::right << std::setw(6) << "pairs" << std::setw(9) << "matches"
@@ -327,7 +335,7 @@ std::vector<std::string> RunBench(bool quick) {
             << std::setw(10) << "tdir_p90" << std::setw(7) << "fails" << std::setw(7) << "hyps"
             << "\n";
   for (const Set& set : sets) {
-    Stats stats[4];
+    Stats stats[kMethods];
     std::vector<double> match_counts;
     for (const PairData& p : set.pairs) {
       const Matches m = Match(Load(p.img1), Load(p.img2), set.features);
@@ -336,11 +344,12 @@ std::vector<std::string> RunBench(bool quick) {
       const double focal = 0.25 * (p.K1(0, 0) + p.K1(1, 1) + p.K2(0, 0) + p.K2(1, 1));
       stats[0].Add(RunOpenCv(m, p), p.T_1_2);
       stats[1].Add(RunOpenGv(f1, f2, focal), p.T_1_2);
-      stats[2].Add(RunOurs(f1, f2, focal, false), p.T_1_2);
-      stats[3].Add(RunOurs(f1, f2, focal, true), p.T_1_2);
+      stats[2].Add(RunOurs(f1, f2, focal, Ours::kSingle), p.T_1_2);
+      stats[3].Add(RunOurs(f1, f2, focal, Ours::kScreened), p.T_1_2);
+      stats[4].Add(RunOurs(f1, f2, focal, Ours::kSecondRansac), p.T_1_2);
     }
     const std::string feat = set.features == Features::kOrb ? "orb" : "sift";
-    for (int k = 0; k < 4; ++k) {
+    for (int k = 0; k < kMethods; ++k) {
       const Stats& s = stats[k];
       const double ms = Percentile(s.ms, 0.5), rot = Percentile(s.rot, 0.5),
                    tmed = Percentile(s.tdir, 0.5), t90 = Percentile(s.tdir, 0.9),

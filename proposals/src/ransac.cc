@@ -50,6 +50,9 @@ bool RansacOptions::IsValid(std::string* error) const {
     return fail("min_relative_support must be in [0, 1]");
   if (second_iterations < 0) return fail("second_iterations must be >= 0");
   if (refine_iterations < 0) return fail("refine_iterations must be >= 0");
+  if (refine_top < 0) return fail("refine_top must be >= 0 (0: refine every kept hypothesis)");
+  if (screen_inliers < 1 || screen_iterations < 0)
+    return fail("screen_inliers must be >= 1 and screen_iterations >= 0");
   if (!(sigma_px > 0)) return fail("sigma_px must be > 0");
   if (!(softmax_temperature > 0)) return fail("softmax_temperature must be > 0");
   return true;

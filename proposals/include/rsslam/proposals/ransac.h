@@ -7,7 +7,9 @@
 // and then runs the RS-SLAM second RANSAC (Lee et al., IROS 2011, Sec. III-B):
 // minimal samples drawn only from the best consensus set find the alternative
 // consensus sets that image noise makes plausible. The kept hypotheses, each
-// refined with a first-order covariance, form a weighted mixture.
+// refined with a first-order covariance, form a weighted mixture. A caller
+// that wants one pose rather than a mixture sets refine_top: the kept
+// hypotheses are then screened cheaply and only the best few refined fully.
 //
 // An Estimator provides:
 //   using Model = ...;
@@ -85,6 +87,17 @@ struct RansacOptions {
   int second_iterations = 50;  // minimal samples drawn from the best consensus set
 
   int refine_iterations = 20;  // Levenberg-Marquardt iterations per refinement
+  // 0: every kept hypothesis is refined fully (all its inliers, up to 3 rounds
+  // of re-selecting them), as the proposal mixture needs. k > 0: each is first
+  // screened (screen_iterations steps on at most screen_inliers of its
+  // inliers, evenly spread, then rescored on all data), and only the k best go
+  // on to the full refinement and the result. Several refined hypotheses are
+  // what avoid the wrong local minima of forward motion (on 100 KITTI pairs the
+  // best one alone fails 11 times, the best 3 of 8 screened none), and the
+  // screening makes that about 2x cheaper than refining all 8.
+  int refine_top = 0;
+  int screen_inliers = 200;
+  int screen_iterations = 5;
   double sigma_px = 1.0;       // image noise, px: covariance and softmax weights
   MixtureWeighting weighting = MixtureWeighting::kInlierCount;
   double softmax_temperature = 1.0;
@@ -224,8 +237,8 @@ class Ransac {
       return result;
     }
 
-    // Refine every kept hypothesis on its consensus set, then rescore.
-    RefineAll(&kept);
+    // Refine the kept hypotheses on their consensus sets, then rescore.
+    RefineKept(&kept);
 
     if (options_.second_ransac && static_cast<int>(kept.front().inliers.size()) > kS) {
       const std::vector<int> pool = kept.front().inliers;
@@ -243,7 +256,7 @@ class Ransac {
       }
       // Each alternative refined on its own consensus set; those that
       // converge onto another are merged by Keep.
-      RefineAll(&kept);
+      RefineKept(&kept);
     }
 
     // Mixture: the hypotheses with enough support, their covariances and weights.
@@ -335,6 +348,44 @@ class Ransac {
                                 [](double s, const Hypothesis<Model>& o) { return s < o.score; });
     kept->insert(pos, h);
     if (static_cast<int>(kept->size()) > k) kept->pop_back();
+  }
+
+  // RefineAll, after the screening that refine_top asks for.
+  void RefineKept(std::vector<Hypothesis<Model>>* kept) const {
+    if (options_.refine_top > 0) {
+      Screen(kept);
+      if (static_cast<int>(kept->size()) > options_.refine_top) kept->resize(options_.refine_top);
+    }
+    RefineAll(kept);
+  }
+
+  // A few refinement steps of every unrefined hypothesis on a spread subset of
+  // its inliers, and a rescore on all data; the order and merges follow the
+  // new scores. Those that do not improve stay as they were.
+  void Screen(std::vector<Hypothesis<Model>>* kept) const {
+    std::vector<Hypothesis<Model>> screened;
+    std::vector<int> subset, inliers;
+    for (const auto& h : *kept) {
+      const int n = static_cast<int>(h.inliers.size());
+      const int m = std::min(n, options_.screen_inliers);
+      Hypothesis<Model> r = h;
+      if (!h.refined && m > kS) {
+        subset.clear();
+        for (int k = 0; k < m; ++k) subset.push_back(h.inliers[static_cast<int64_t>(k) * n / m]);
+        Model candidate = h.model;
+        if (est_.Refine(subset, options_.sigma_px, options_.screen_iterations, &candidate,
+                        nullptr)) {
+          const double score = Score(candidate, &inliers);
+          if (score < r.score) {
+            r.model = candidate;
+            r.score = score;
+            r.inliers.swap(inliers);
+          }
+        }
+      }
+      Keep(r, &screened);
+    }
+    kept->swap(screened);
   }
 
   // Refine on the consensus set, rescore, and repeat while the set changes
