@@ -169,12 +169,18 @@ void FivePointEstimator::Estimate(const std::vector<int>& sample,
   }
 }
 
-void FivePointEstimator::SampsonTerms(const Eigen::Matrix3d& E, int i, double* num,
-                                      double* den) const {
-  const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
-  const Eigen::Vector3d Ex2 = E * x2, Etx1 = E.transpose() * x1;
-  *num = x1.dot(Ex2);
-  *den = Ex2.head<2>().squaredNorm() + Etx1.head<2>().squaredNorm();
+// Written out with x = (x, y, 1): the scoring loop's inner kernel, 20
+// multiplications instead of the 36 of two 3x3 products.
+inline void FivePointEstimator::SampsonTerms(const Eigen::Matrix3d& E, int i, double* num,
+                                             double* den) const {
+  const double a = x1_[i].x(), b = x1_[i].y(), c = x2_[i].x(), d = x2_[i].y();
+  const double u0 = E(0, 0) * c + E(0, 1) * d + E(0, 2);  // E x2
+  const double u1 = E(1, 0) * c + E(1, 1) * d + E(1, 2);
+  const double u2 = E(2, 0) * c + E(2, 1) * d + E(2, 2);
+  const double v0 = E(0, 0) * a + E(1, 0) * b + E(2, 0);  // (E^T x1)_12
+  const double v1 = E(0, 1) * a + E(1, 1) * b + E(2, 1);
+  *num = a * u0 + b * u1 + u2;
+  *den = u0 * u0 + u1 * u1 + v0 * v0 + v1 * v1;
 }
 
 double FivePointEstimator::SampsonResidual(const Eigen::Matrix3d& E, int i) const {
@@ -196,15 +202,18 @@ void FivePointEstimator::SquaredErrors(const Model& m, double max_error,
   const double f2 = focal_px_ * focal_px_;
   const int n = NumData();
   errors->resize(n);
+  double* e = errors->data();
+  // The squared Sampson distance, f^2 num^2 / den: no square root. A loop of
+  // its own, without the branchy cheirality test, so that it vectorises.
   for (int i = 0; i < n; ++i) {
-    // The squared Sampson distance, f^2 num^2 / den: no square root.
     double num, den;
     SampsonTerms(E, i, &num, &den);
-    double& e = (*errors)[i];
-    e = den > 0 ? f2 * num * num / den : kInf;
-    // The cheirality test only where it can change the verdict.
-    if (check_cheirality_ && e < max_error && !InFrontOrFar(m, i)) e = kInf;
+    e[i] = den > 0 ? f2 * num * num / den : kInf;
   }
+  // The cheirality test only where it can change the verdict.
+  if (!check_cheirality_) return;
+  for (int i = 0; i < n; ++i)
+    if (e[i] < max_error && !InFrontOrFar(m, i)) e[i] = kInf;
 }
 
 bool FivePointEstimator::InFrontOrFar(const Model& m, int i) const {
@@ -214,8 +223,12 @@ bool FivePointEstimator::InFrontOrFar(const Model& m, int i) const {
   // translation direction: tan(angle) = |f1 x Rf2| / f1.Rf2 < tan(1/f).
   const double c = f1.dot(Rf2);
   if (c > 0 && f1.cross(Rf2).squaredNorm() < tan2_one_px_ * c * c) return true;
-  double d1, d2;
-  return TriangulateDepths(f1, Rf2, m.t_1_2, &d1, &d2) && d1 > 0 && d2 > 0;
+  // TriangulateDepths' signs without its divisions (its determinant is positive).
+  const Eigen::Vector3d& t = m.t_1_2;
+  const double aa = f1.squaredNorm(), bb = Rf2.squaredNorm();
+  if (!(aa * bb - c * c >= 1e-12 * aa * bb)) return false;
+  const double at = f1.dot(t), bt = Rf2.dot(t);
+  return bb * at - c * bt > 0 && c * at - aa * bt > 0;
 }
 
 bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
@@ -248,38 +261,45 @@ bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px
   };
   // Analytic Jacobian of the Sampson residual r = f n / sqrt(D), n = x1^T E x2,
   // D = |P u|^2 + |P v|^2 with u = E x2, v = E^T x1 and P keeping the first two
-  // entries: dr = f / sqrt(D) (dn - n / D (Pu.du + Pv.dv)). Along `moved`,
-  // dE/d(dt_j) = [b_j]x R and dE/d(dphi_k) = E [e_k]x, so every derivative is a
-  // triple product with b_j or e_k (written out below): no 3x3 product a row.
+  // entries, by the chain rule through E: dr/dE = f / sqrt(D) G with
+  // G = x1 x2^T - (n / D) (P u x2^T + x1 (P v)^T), and dr/dtheta_j = <dr/dE,
+  // dE/dtheta_j>. Along `moved`, dE/d(dt_j) = [b_j]x R and dE/d(dphi_k) =
+  // E [e_k]x: five 3x3 matrices, the same for every correspondence.
   problem.normal_equations = [&](Eigen::MatrixXd* JtJ, Eigen::VectorXd* Jtr) {
+    const Eigen::Matrix3d E = Hat(t) * R;
+    Eigen::Matrix<double, 5, 9> dE;  // row j: dE/dtheta_j, row-major
+    for (int j = 0; j < 5; ++j) {
+      const Eigen::Matrix3d D_j = j < 2 ? Eigen::Matrix3d(Hat(B.col(j)) * R)
+                                        : Eigen::Matrix3d(E * Hat(Eigen::Vector3d::Unit(j - 2)));
+      for (int k = 0; k < 9; ++k) dE(j, k) = D_j(k / 3, k % 3);
+    }
     Eigen::Matrix<double, 5, 5> H = Eigen::Matrix<double, 5, 5>::Zero();
     Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
-    Eigen::Matrix<double, 5, 1> J;
-    const Eigen::Matrix3d Rt = R.transpose();
+    Eigen::Matrix<double, 9, 1> G;
     for (int i : inliers) {
-      const Eigen::Vector3d x1(x1_[i].x(), x1_[i].y(), 1.0), x2(x2_[i].x(), x2_[i].y(), 1.0);
-      const Eigen::Vector3d Rx2 = R * x2;
-      const Eigen::Vector3d u = t.cross(Rx2);        // E x2
-      const Eigen::Vector3d v = Rt * x1.cross(t);    // E^T x1
-      const double n = x1.dot(u);
-      const double D = u.head<2>().squaredNorm() + v.head<2>().squaredNorm();
+      const double x1a = x1_[i].x(), x1b = x1_[i].y(), x2a = x2_[i].x(), x2b = x2_[i].y();
+      const double u0 = E(0, 0) * x2a + E(0, 1) * x2b + E(0, 2);
+      const double u1 = E(1, 0) * x2a + E(1, 1) * x2b + E(1, 2);
+      const double u2 = E(2, 0) * x2a + E(2, 1) * x2b + E(2, 2);
+      const double v0 = E(0, 0) * x1a + E(1, 0) * x1b + E(2, 0);
+      const double v1 = E(0, 1) * x1a + E(1, 1) * x1b + E(2, 1);
+      const double n = x1a * u0 + x1b * u1 + u2;
+      const double D = u0 * u0 + u1 * u1 + v0 * v0 + v1 * v1;
       if (!(D > 0)) continue;  // `residuals` sets such a residual to 0
       const double s = std::sqrt(D);
       const double r = focal_px_ * n / s;
       if (!std::isfinite(r)) continue;
       const double k = n / D, c = focal_px_ / s;
-      const Eigen::Vector3d Pu(u.x(), u.y(), 0.0), Pv(v.x(), v.y(), 0.0);
-      // Translation: dn = b.(R x2 x x1), Pu.du + Pv.dv = b.(R x2 x Pu + R Pv x x1).
-      const Eigen::Vector3d m_t = Rx2.cross(x1) - k * (Rx2.cross(Pu) + (R * Pv).cross(x1));
-      // Rotation: dn = e.(x2 x v), Pu.du = e.(x2 x E^T Pu), Pv.dv = (v1 v2, -v0 v2, 0)_k.
-      const Eigen::Vector3d a = Rt * Pu.cross(t);    // E^T Pu
-      const Eigen::Vector3d m_r =
-          x2.cross(v) - k * (x2.cross(a) + Eigen::Vector3d(v.y() * v.z(), -v.x() * v.z(), 0.0));
-      J << c * B.col(0).dot(m_t), c * B.col(1).dot(m_t), c * m_r;
-      H.noalias() += J * J.transpose();
-      g.noalias() += J * r;
+      // G_ab = p_a x2_b - x1_a q_b with p = x1 - k P u, q = k P v (x_3 = 1).
+      const double p0 = x1a - k * u0, p1 = x1b - k * u1, q0 = k * v0, q1 = k * v1;
+      G << p0 * x2a - x1a * q0, p0 * x2b - x1a * q1, p0,  //
+          p1 * x2a - x1b * q0, p1 * x2b - x1b * q1, p1,   //
+          x2a - q0, x2b - q1, 1.0;
+      const Eigen::Matrix<double, 5, 1> J = c * (dE * G);
+      H.selfadjointView<Eigen::Upper>().rankUpdate(J);
+      g.noalias() += r * J;
     }
-    *JtJ = H;
+    *JtJ = H.selfadjointView<Eigen::Upper>();
     *Jtr = g;
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);

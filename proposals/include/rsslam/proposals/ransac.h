@@ -359,6 +359,16 @@ class Ransac {
     RefineAll(kept);
   }
 
+  // At most screen_inliers of `inliers`, evenly spread over them.
+  const std::vector<int>& SpreadSubset(const std::vector<int>& inliers,
+                                       std::vector<int>* subset) const {
+    const int n = static_cast<int>(inliers.size());
+    const int m = std::min(n, options_.screen_inliers);
+    subset->clear();
+    for (int k = 0; k < m; ++k) subset->push_back(inliers[static_cast<int64_t>(k) * n / m]);
+    return *subset;
+  }
+
   // A few refinement steps of every unrefined hypothesis on a spread subset of
   // its inliers, and a rescore on all data; the order and merges follow the
   // new scores. Those that do not improve stay as they were.
@@ -366,15 +376,11 @@ class Ransac {
     std::vector<Hypothesis<Model>> screened;
     std::vector<int> subset, inliers;
     for (const auto& h : *kept) {
-      const int n = static_cast<int>(h.inliers.size());
-      const int m = std::min(n, options_.screen_inliers);
       Hypothesis<Model> r = h;
-      if (!h.refined && m > kS) {
-        subset.clear();
-        for (int k = 0; k < m; ++k) subset.push_back(h.inliers[static_cast<int64_t>(k) * n / m]);
+      if (!h.refined && std::min<int>(h.inliers.size(), options_.screen_inliers) > kS) {
         Model candidate = h.model;
-        if (est_.Refine(subset, options_.sigma_px, options_.screen_iterations, &candidate,
-                        nullptr)) {
+        if (est_.Refine(SpreadSubset(h.inliers, &subset), options_.sigma_px,
+                        options_.screen_iterations, &candidate, nullptr)) {
           const double score = Score(candidate, &inliers);
           if (score < r.score) {
             r.model = candidate;
