@@ -172,12 +172,63 @@ SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* use
   return Update(particle, prior_(particle, context_), used_out);
 }
 
+namespace {
+
+// A measurement of one of the particle's landmarks, looked up once for all
+// the Gauss-Newton iterations.
+struct PoseMeasurement {
+  const Landmark* landmark;
+  Eigen::Vector3d z;
+};
+
+// One Gauss-Newton pass of the FastSLAM 2.0 pose update (eq. 11-13) at T_k,
+// with D-dimensional measurements in fixed-size matrices: adds
+// H^T Q^-1 H to *A and H^T Q^-1 r to *b for every measurement inside the
+// gate; returns how many were.
+template <int D>
+int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
+                 const std::vector<PoseMeasurement>& measurements, const SE3& T_k,
+                 const Matrix6d& Sigma, double gate, Matrix6d* A, Vector6d* b) {
+  using MatD = Eigen::Matrix<double, D, D>;
+  using VecD = Eigen::Matrix<double, D, 1>;
+  int used = 0;
+  for (const PoseMeasurement& m : measurements) {
+    const Prediction pred = Predict(sensor, *m.landmark, T_k, /*want_pose_jacobian=*/true);
+    if (!pred.valid) continue;
+    const Eigen::Matrix<double, D, 6> H = pred.H_pose.topRows<D>();
+    const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
+    const VecD r = (m.z - pred.z).head<D>();
+    const MatD R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
+    const MatD Q = Hl * m.landmark->P * Hl.transpose() + R;
+    const MatD S = Q + H * Sigma * H.transpose();
+    const Eigen::LDLT<MatD> S_ldlt(S);
+    if (S_ldlt.info() != Eigen::Success) continue;
+    const double m2 = r.dot(S_ldlt.solve(r));
+    if (!(m2 <= gate)) continue;  // outlier against the current pose belief
+    const Eigen::Matrix<double, D, 6> Qinv_H = Q.ldlt().solve(H);
+    A->noalias() += H.transpose() * Qinv_H;
+    b->noalias() += Qinv_H.transpose() * r;
+    ++used;
+  }
+  return used;
+}
+
+}  // namespace
+
 SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const GaussianPosePrior& prior,
                                              int* used_out) const {
   const SensorModel& sensor = *context_.sensor;
   const FrameMeasurements& frame = *context_.frame;
   const int dim = sensor.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
+  std::vector<PoseMeasurement> measurements;
+  measurements.reserve(frame.features.size());
+  for (size_t k = 0; k < frame.features.size(); ++k) {
+    const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
+    if (!l) continue;
+    PoseMeasurement m{l, Eigen::Vector3d::Zero()};
+    if (sensor.MeasurementOf(frame.features[k], &m.z)) measurements.push_back(m);
+  }
   const Matrix6d prior_info = prior.S.inverse();
   Vector6d delta = Vector6d::Zero();
   Matrix6d Sigma = prior.S;
@@ -186,30 +237,8 @@ SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const Gau
     const SE3 T_k = prior.T_mean * SE3::Exp(delta);
     Matrix6d A = prior_info;
     Vector6d b = -prior_info * delta;
-    used = 0;
-    for (size_t k = 0; k < frame.features.size(); ++k) {
-      const Feature& f = frame.features[k];
-      const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
-      if (!l) continue;
-      Eigen::Vector3d z;
-      if (!sensor.MeasurementOf(f, &z)) continue;
-      const Prediction pred = Predict(sensor, *l, T_k, /*want_pose_jacobian=*/true);
-      if (!pred.valid) continue;
-      const Eigen::MatrixXd H = pred.H_pose.topRows(dim);
-      const Eigen::MatrixXd Hl = pred.H_landmark.topRows(dim);
-      const Eigen::VectorXd r = (z - pred.z).head(dim);
-      const Eigen::MatrixXd R = sensor.Noise(z, frame.pixel_sigma).topLeftCorner(dim, dim);
-      const Eigen::MatrixXd Q = Hl * l->P * Hl.transpose() + R;
-      const Eigen::MatrixXd S = Q + H * Sigma * H.transpose();
-      Eigen::LDLT<Eigen::MatrixXd> S_ldlt(S);
-      if (S_ldlt.info() != Eigen::Success) continue;
-      const double m2 = r.dot(S_ldlt.solve(r));
-      if (!(m2 <= gate)) continue;  // outlier against the current pose belief
-      const Eigen::MatrixXd Qinv_H = Q.ldlt().solve(H);
-      A += H.transpose() * Qinv_H;
-      b += Qinv_H.transpose() * r;
-      ++used;
-    }
+    used = dim == 2 ? AddPoseTerms<2>(sensor, frame.pixel_sigma, measurements, T_k, Sigma, gate, &A, &b)
+                    : AddPoseTerms<3>(sensor, frame.pixel_sigma, measurements, T_k, Sigma, gate, &A, &b);
     if (used < options_.min_measurements) {
       used = 0;
       delta.setZero();
