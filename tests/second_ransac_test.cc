@@ -43,7 +43,9 @@ TEST(SecondRansac, FindsDistinctWellSupportedHypothesesNearTheTruth) {
   for (size_t k = 0; k < result.hypotheses.size(); ++k) {
     const auto& h = result.hypotheses[k];
     weight_sum += h.weight;
-    if (k > 0) EXPECT_GE(h.score, result.hypotheses[k - 1].score);
+    if (k > 0) {
+      EXPECT_GE(h.score, result.hypotheses[k - 1].score);
+    }
     EXPECT_GE(h.inliers.size(), defaults.min_relative_support * best.inliers.size());
     EXPECT_LT(RotationErrorDeg(h.model.R_1_2, pair.T_1_2.rotation()), 1.0);
     EXPECT_LT(DirectionErrorDeg(h.model.t_1_2, pair.T_1_2.translation().normalized()), 5.0);
@@ -85,7 +87,9 @@ TEST(SecondRansac, SoftmaxWeightsDecreaseWithTheScore) {
   double sum = 0;
   for (size_t k = 0; k < result.hypotheses.size(); ++k) {
     sum += result.hypotheses[k].weight;
-    if (k > 0) EXPECT_LE(result.hypotheses[k].weight, result.hypotheses[k - 1].weight);
+    if (k > 0) {
+      EXPECT_LE(result.hypotheses[k].weight, result.hypotheses[k - 1].weight);
+    }
     // w_k / w_0 = exp(-(C_k - C_0) / (2 sigma^2)).
     const double expected = std::exp(-(result.hypotheses[k].score - result.best().score) / 2.0);
     EXPECT_NEAR(result.hypotheses[k].weight / result.best().weight, expected, 1e-9);
