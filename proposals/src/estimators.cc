@@ -296,10 +296,10 @@ bool FivePointEstimator::Refine(const std::vector<int>& inliers, double sigma_px
           p1 * x2a - x1b * q0, p1 * x2b - x1b * q1, p1,   //
           x2a - q0, x2b - q1, 1.0;
       const Eigen::Matrix<double, 5, 1> J = c * (dE * G);
-      H.selfadjointView<Eigen::Upper>().rankUpdate(J);
+      H.noalias() += J * J.transpose();  // Eigen's rankUpdate measured slower
       g.noalias() += r * J;
     }
-    *JtJ = H.selfadjointView<Eigen::Upper>();
+    *JtJ = H;
     *Jtr = g;
   };
   const LeastSquaresSummary s = SolveLeastSquares(problem, max_iterations, sigma_px, covariance);
