@@ -1,6 +1,7 @@
 #include "rsslam/proposals/motion_proposals.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -205,7 +206,9 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
     if (S_ldlt.info() != Eigen::Success) continue;
     const double m2 = r.dot(S_ldlt.solve(r));
     if (!(m2 <= gate)) continue;  // outlier against the current pose belief
-    const Eigen::Matrix<double, D, 6> Qinv_H = Q.ldlt().solve(H);
+    // Q is D x D symmetric positive definite: the closed-form inverse, where
+    // an LDLT solve with a 6-column right-hand side took Eigen's blocked path.
+    const Eigen::Matrix<double, D, 6> Qinv_H = Q.inverse() * H;
     A->noalias() += H.transpose() * Qinv_H;
     b->noalias() += Qinv_H.transpose() * r;
     ++used;
