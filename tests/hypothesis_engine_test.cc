@@ -198,7 +198,8 @@ TEST(HypothesisEngine, RefineTopScreensOnASubsetAndRefinesOnlyTheBestFully) {
   RansacOptions options;
   options.threshold_px = 2.0;
   options.second_ransac = false;
-  options.local_optimization = false;  // every Refine call is the screening's or the final one's
+  // No Refine calls but the screening's, the full ones and the covariance's.
+  options.local_optimization = false;
   options.min_iterations = 40;         // enough models to fill the 8 kept
   options.refine_iterations = 20;
   options.screen_inliers = 50;
@@ -247,10 +248,15 @@ TEST(HypothesisEngine, RefineTopScreensOnASubsetAndRefinesOnlyTheBestFully) {
   EXPECT_EQ(top.best().inliers, all.best().inliers);
   EXPECT_LT(RotationErrorDeg(top.best().model.R_1_2, pair.T_1_2.rotation()), 0.2);
 
-  options.refine_top = -1;
   std::string error;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.refine_top = -1;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("refine_top"), std::string::npos) << error;
+  options.refine_top = 2;
+  options.second_ransac = true;  // a mixture: every hypothesis must be refined
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("second_ransac"), std::string::npos) << error;
 }
 
 TEST(HypothesisEngine, SameSeedSameResultOtherSeedStillCorrect) {

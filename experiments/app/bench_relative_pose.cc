@@ -243,9 +243,9 @@ Estimate RunOpenGv(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eig
 }
 
 // Our engine three ways: the best hypothesis of the first RANSAC only; the
-// best 3 of its 8 kept hypotheses refined after a screening (the pose
-// estimator's setting, RansacOptions::refine_top); and the proposals' mixture
-// with the second RANSAC, every hypothesis refined.
+// best 3 of its 8 kept hypotheses refined after a screening (the setting for
+// one pose, RansacOptions::refine_top); and the proposals' mixture with the
+// second RANSAC, every hypothesis refined.
 enum class Ours { kSingle, kScreened, kSecondRansac };
 
 Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,

@@ -132,9 +132,10 @@ void BindRansacOptions(Binder& b, RansacOptions* o) {
   b.Field("second_iterations", &o->second_iterations);
   b.Field("refine_iterations", &o->refine_iterations, "Levenberg-Marquardt iterations");
   b.Field("refine_top", &o->refine_top,
-          "0: refine every kept hypothesis; k: screen them, refine and keep the k best");
+          "0: refine every kept hypothesis; k: screen them, refine and keep the k best "
+          "(needs second_ransac: false)");
   b.Field("screen_inliers", &o->screen_inliers, "inliers a screening refinement uses at most");
-  b.Field("screen_iterations", &o->screen_iterations);
+  b.Field("screen_iterations", &o->screen_iterations, "refinement steps of a screening");
   b.Field("sigma_px", &o->sigma_px, "image noise for covariances and weights, px");
   b.Enum("weighting", &o->weighting, ToString, MixtureWeightingFromString,
          {MixtureWeighting::kInlierCount, MixtureWeighting::kScoreSoftmax});

@@ -169,8 +169,8 @@ void FivePointEstimator::Estimate(const std::vector<int>& sample,
   }
 }
 
-// Written out with x = (x, y, 1): the scoring loop's inner kernel, 20
-// multiplications instead of the 36 of two 3x3 products.
+// Written out with x = (x, y, 1): the scoring loop's inner kernel, 16
+// multiplications instead of the 25 of two 3x3 products and the dot.
 inline void FivePointEstimator::SampsonTerms(const Eigen::Matrix3d& E, int i, double* num,
                                              double* den) const {
   const double a = x1_[i].x(), b = x1_[i].y(), c = x2_[i].x(), d = x2_[i].y();

@@ -240,8 +240,9 @@ SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const Gau
     const SE3 T_k = prior.T_mean * SE3::Exp(delta);
     Matrix6d A = prior_info;
     Vector6d b = -prior_info * delta;
-    used = dim == 2 ? AddPoseTerms<2>(sensor, frame.pixel_sigma, measurements, T_k, Sigma, gate, &A, &b)
-                    : AddPoseTerms<3>(sensor, frame.pixel_sigma, measurements, T_k, Sigma, gate, &A, &b);
+    const double s = frame.pixel_sigma;
+    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, &A, &b)
+                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, &A, &b);
     if (used < options_.min_measurements) {
       used = 0;
       delta.setZero();

@@ -51,8 +51,10 @@ bool RansacOptions::IsValid(std::string* error) const {
   if (second_iterations < 0) return fail("second_iterations must be >= 0");
   if (refine_iterations < 0) return fail("refine_iterations must be >= 0");
   if (refine_top < 0) return fail("refine_top must be >= 0 (0: refine every kept hypothesis)");
-  if (screen_inliers < 1 || screen_iterations < 0)
-    return fail("screen_inliers must be >= 1 and screen_iterations >= 0");
+  if (refine_top > 0 && second_ransac)
+    return fail("refine_top needs second_ransac: false (it keeps the best few, not a mixture)");
+  if (screen_inliers < 1) return fail("screen_inliers must be >= 1");
+  if (screen_iterations < 0) return fail("screen_iterations must be >= 0");
   if (!(sigma_px > 0)) return fail("sigma_px must be > 0");
   if (!(softmax_temperature > 0)) return fail("softmax_temperature must be > 0");
   return true;

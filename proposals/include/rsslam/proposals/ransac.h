@@ -94,7 +94,10 @@ struct RansacOptions {
   // on to the full refinement and the result. Several refined hypotheses are
   // what avoid the wrong local minima of forward motion (on 100 KITTI pairs the
   // best one alone fails 11 times, the best 3 of 8 screened none), and the
-  // screening makes that about 2x cheaper than refining all 8.
+  // screening makes that about 2x cheaper than refining all 8. Needs
+  // second_ransac off: its alternatives would be ranked, screened only,
+  // against fully refined first-pass hypotheses. A screen_inliers below the
+  // minimal sample leaves the hypotheses unscreened (ranked as sampled).
   int refine_top = 0;
   int screen_inliers = 200;
   int screen_iterations = 5;
@@ -209,7 +212,7 @@ class Ransac {
             static_cast<int>(inliers.size()) > kS) {
           Model refined = model;
           std::vector<int> refined_inliers;
-          // A few steps suffice to rescore; the kept hypotheses are polished later.
+          // A few steps suffice to rescore; the kept ones are refined later.
           if (est_.Refine(inliers, options_.sigma_px, std::min(5, options_.refine_iterations),
                           &refined, nullptr)) {
             const double refined_score = Score(refined, &refined_inliers);
@@ -352,7 +355,7 @@ class Ransac {
 
   // RefineAll, after the screening that refine_top asks for.
   void RefineKept(std::vector<Hypothesis<Model>>* kept) const {
-    if (options_.refine_top > 0) {
+    if (options_.refine_top > 0 && static_cast<int>(kept->size()) > options_.refine_top) {
       Screen(kept);
       if (static_cast<int>(kept->size()) > options_.refine_top) kept->resize(options_.refine_top);
     }
