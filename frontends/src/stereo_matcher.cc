@@ -181,8 +181,13 @@ bool StereoMatcher::Refine(const cv::Mat& left_image, const cv::Mat& right_image
   const int best = static_cast<int>(std::min_element(sad.begin(), sad.end()) - sad.begin());
   if (best == 0 || best == 2 * s) return false;  // minimum not bracketed
   const double a = sad[best - 1], b = sad[best], c = sad[best + 1];
-  const double denom = a - 2 * b + c;
-  const double delta = denom > 0 ? 0.5 * (a - c) / denom : 0.0;  // parabola vertex
+  // Equiangular (V) fit, the interpolant for a SAD cost (Shimizu and Okutomi,
+  // ICCV 2001): a parabola through SAD pulls the vertex toward the integer
+  // shift (pixel locking). On KITTI 06 the parabola puts 26% of the
+  // disparities within 0.1 px of an integer and 14% within 0.1 px of a half
+  // (20% each if unbiased); the V fit 15% and 24%, a smaller bias the other way.
+  const double slope = std::max(a, c) - b;
+  const double delta = slope > 0 ? 0.5 * (a - c) / slope : 0.0;
   if (std::abs(delta) > 1) return false;
   const double ur_at_ul = ur0 + (best - s) + delta;
   *refined = ur_at_ul + (left_pt.x - ul);

@@ -2,8 +2,9 @@
 // is matched to a right feature of the same rows (+- max_row_offset_px, the
 // detectors' localisation error) inside the disparity range by descriptor
 // distance, refined to sub-pixel disparity by a zero-mean SAD patch search
-// along the left feature's row and a parabola fit through the minimum
-// (as in ORB-SLAM2's stereo matching), then triangulated with
+// along the left feature's row (as in ORB-SLAM2's stereo matching) and an
+// equiangular fit through the minimum (ORB-SLAM2 fits a parabola, which
+// pixel-locks a SAD cost; see Refine), then triangulated with
 // StereoRig::Triangulate and its Jacobian: cov(p_c) = J diag(s_uL^2, s_uR^2, s_v^2) J^T.
 #pragma once
 
