@@ -176,6 +176,8 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
             "motion model when RANSAC has no model");
   b.Field("degenerate_inflation", &o->degenerate_inflation);
   b.Field("min_parallax_sigmas", &o->min_parallax_sigmas);
+  b.Field("pure_rotation_p90_sigmas", &o->pure_rotation_p90_sigmas,
+          "90th-percentile parallax of a pure rotation, sigmas");
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);

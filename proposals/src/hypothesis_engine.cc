@@ -15,9 +15,9 @@ bool RelativePoseEngineOptions::IsValid(std::string* error) const {
   return true;
 }
 
-double MedianParallaxDeg(const std::vector<Eigen::Vector3d>& f1,
-                         const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
-                         const std::vector<int>& indices) {
+double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& f1,
+                           const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
+                           const std::vector<int>& indices, double quantile) {
   if (indices.empty()) return 0.0;
   std::vector<double> angles;
   angles.reserve(indices.size());
@@ -25,7 +25,8 @@ double MedianParallaxDeg(const std::vector<Eigen::Vector3d>& f1,
     const Eigen::Vector3d a = f1[i], b = R_1_2 * f2[i];
     angles.push_back(std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI);
   }
-  auto mid = angles.begin() + angles.size() / 2;
+  const size_t k = std::min(angles.size() - 1, static_cast<size_t>(quantile * angles.size()));
+  auto mid = angles.begin() + k;
   std::nth_element(angles.begin(), mid, angles.end());
   return *mid;
 }
@@ -53,7 +54,7 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, rotation_options);
   if (!rot.report.success) return result;
   const double parallax =
-      MedianParallaxDeg(f1, f2, result.best().model.R_1_2, result.best().inliers);
+      ParallaxQuantileDeg(f1, f2, result.best().model.R_1_2, result.best().inliers);
   const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
   if (parallax >= options.min_parallax_deg && support < options.rotation_support_ratio)
     return result;

@@ -38,6 +38,8 @@ bool RansacProposalOptions::IsValid(std::string* error) const {
   if (min_correspondences < 3) return fail("ransac proposal: min_correspondences must be at least 3");
   if (!(degenerate_inflation >= 1)) return fail("ransac proposal: degenerate_inflation must be >= 1");
   if (!(min_parallax_sigmas >= 0)) return fail("ransac proposal: min_parallax_sigmas must be >= 0");
+  if (!(pure_rotation_p90_sigmas >= 0))
+    return fail("ransac proposal: pure_rotation_p90_sigmas must be >= 0");
   if (!(standstill_rotation_deg >= 0) || !(standstill_sigma_translation > 0))
     return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
   if (!(p3p_max_relative_depth_sigma > 0))
@@ -169,20 +171,25 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     // The engine measures parallax with the essential matrix's rotation,
     // which under a pure rotation is itself fitted to noise; measure it
     // again with a rotation-only model (threshold scaled from 1 to 2 dof,
-    // sqrt(5.99 / 3.84)) over the essential matrix's inliers.
+    // sqrt(5.99 / 3.84)) over the essential matrix's inliers, at the median
+    // and at the 90th percentile.
     const RotationOnlyEstimator rotation(&f1, &f2, focal);
     RansacOptions ro = engine.ransac;
     ro.threshold_px *= std::sqrt(5.99 / 3.84);
     ro.min_translation_diff = 1.0;
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
+    const double sigma_deg = engine.ransac.sigma_px / focal * 180.0 / M_PI;
     if (rot.report.success && !rot.hypotheses.empty() &&
-        MedianParallaxDeg(f1, f2, rot.best().model, result_.best().inliers) < engine.min_parallax_deg) {
+        ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers) < engine.min_parallax_deg &&
+        ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers, 0.9) <
+            options_.pure_rotation_p90_sigmas * sigma_deg) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
-      degenerate.report.degeneracy_reason = "rotation-only median parallax below " +
-                                            std::to_string(engine.min_parallax_deg) + " deg";
+      degenerate.report.degeneracy_reason =
+          "rotation-only parallax: median below " + std::to_string(engine.min_parallax_deg) +
+          " deg, 90th percentile below " + std::to_string(options_.pure_rotation_p90_sigmas) + " sigma";
       for (const auto& h : rot.hypotheses) {
         Hypothesis<RelativePose> r;
         r.model.R_1_2 = h.model;

@@ -35,9 +35,11 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                                                 double focal_px,
                                                 const RelativePoseEngineOptions& options);
 
-// Median over `indices` of the angle (deg) between f_1 and R_1_2 f_2.
-double MedianParallaxDeg(const std::vector<Eigen::Vector3d>& bearings_1,
-                         const std::vector<Eigen::Vector3d>& bearings_2,
-                         const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices);
+// The `quantile` (0.5: median) over `indices` of the angle (deg) between
+// f_1 and R_1_2 f_2: the parallax left once the rotation is compensated.
+double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& bearings_1,
+                           const std::vector<Eigen::Vector3d>& bearings_2,
+                           const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices,
+                           double quantile = 0.5);
 
 }  // namespace rsslam

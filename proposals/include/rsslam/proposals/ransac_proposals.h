@@ -52,6 +52,13 @@ struct RansacProposalOptions {
   // pixel sigmas (at the focal length), since image noise alone gives a
   // median parallax of about 1.7 sigma.
   double min_parallax_sigmas = 2.5;
+  // ... and the proposal's own check, with a rotation-only model, calls a
+  // frame pure rotation only if the 90th percentile of the parallax is
+  // below this many sigmas too (noise alone: about 3 sigma). Forward motion
+  // has a low median (points near the focus of expansion, far points) but
+  // a high 90th percentile: KITTI 06 frames 20-25 at 1.2 m a frame have a
+  // median of 2 sigma and a 90th percentile of 10 to 30.
+  double pure_rotation_p90_sigmas = 4.5;
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
   // p3p_map: a landmark counts with a relative depth std below this.
