@@ -130,6 +130,38 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
   EXPECT_NEAR(angle_est, angle_true, 0.05) << "the rotation is observable without parallax";
 }
 
+// Forward motion among far points is not pure rotation: KITTI 06 frames
+// 18-26 (1.2 m a frame) have a median rotation-compensated parallax near the
+// no-parallax threshold but a 90th percentile of 10-30 sigma. With the 90th
+// percentile test switched off (the rule before 95b05ad) several of them are
+// mislabelled, and the translation comes from the motion model.
+TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
+  RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
+  TempDir tmp;
+  auto pure_rotation_frames = [&](const std::string& extra, const std::string& name) {
+    const std::string config = "dataset: {kind: kitti, path: " + kitti.string() +
+                               ", sequence: \"06\", sensor: mono, max_frames: 27}\n"
+                               "estimator: {proposal: rs_mono_5pt, fastslam: {num_particles: 10}" +
+                               extra + "}\noutput: {progress: false, map_ply: false}\n";
+    RunOptions options;
+    options.out_dir = (tmp.path() / name).string();
+    options.handle_signals = false;
+    EXPECT_EQ(RunExperiment(ParseExperimentConfig(config, "run.yaml"), options).status,
+              RunStatus::kFinished);
+    const auto labels = Column(tmp.path() / name / "steps.csv", "degeneracy");
+    int n = 0;
+    for (size_t k = 18; k < labels.size(); ++k) n += labels[k] == "pure_rotation";
+    std::cout << name << ": " << n << " of frames 18-" << labels.size() - 1
+              << " labelled pure_rotation\n";
+    return n;
+  };
+  EXPECT_EQ(pure_rotation_frames("", "p90"), 0);
+  EXPECT_GE(pure_rotation_frames(", proposals: {ransac: {pure_rotation_p90_sigmas: 1.0e9}}",
+                                 "median_only"),
+            3)
+      << "the frames no longer test the rule";
+}
+
 TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {
   const RunResult r = Run("profile: smooth, duration: 3, speed: 1.0, start: [0, 0, 1.5]", "stereo",
                           "rs_stereo_3pt", 0.999);

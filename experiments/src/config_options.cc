@@ -148,7 +148,8 @@ void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o) {
   b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
          {FivePointSolver::kStewenius, FivePointSolver::kNister});
   b.Field("check_cheirality", &o->check_cheirality);
-  b.Field("min_parallax_deg", &o->min_parallax_deg);
+  b.Field("min_parallax_deg", &o->min_parallax_deg, "median parallax of no motion");
+  b.Field("min_parallax_p90_deg", &o->min_parallax_p90_deg, "its 90th percentile");
   b.Field("rotation_support_ratio", &o->rotation_support_ratio);
   b.CheckValid(o);
 }

@@ -8,8 +8,10 @@ namespace rsslam {
 
 bool RelativePoseEngineOptions::IsValid(std::string* error) const {
   if (!ransac.IsValid(error)) return false;
-  if (!(min_parallax_deg >= 0) || !(rotation_support_ratio > 0 && rotation_support_ratio <= 1)) {
-    if (error) *error = "min_parallax_deg must be >= 0, rotation_support_ratio in (0, 1]";
+  if (!(min_parallax_deg >= 0) || !(min_parallax_p90_deg >= 0) ||
+      !(rotation_support_ratio > 0 && rotation_support_ratio <= 1)) {
+    if (error)
+      *error = "min_parallax_deg and min_parallax_p90_deg must be >= 0, rotation_support_ratio in (0, 1]";
     return false;
   }
   return true;
@@ -25,7 +27,8 @@ double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& f1,
     const Eigen::Vector3d a = f1[i], b = R_1_2 * f2[i];
     angles.push_back(std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI);
   }
-  const size_t k = std::min(angles.size() - 1, static_cast<size_t>(quantile * angles.size()));
+  const size_t k = std::min(angles.size() - 1,
+                             static_cast<size_t>(std::clamp(quantile, 0.0, 1.0) * angles.size()));
   auto mid = angles.begin() + k;
   std::nth_element(angles.begin(), mid, angles.end());
   return *mid;
@@ -55,17 +58,21 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   if (!rot.report.success) return result;
   const double parallax =
       ParallaxQuantileDeg(f1, f2, result.best().model.R_1_2, result.best().inliers);
+  const double parallax_p90 =
+      ParallaxQuantileDeg(f1, f2, result.best().model.R_1_2, result.best().inliers, 0.9);
   const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
-  if (parallax >= options.min_parallax_deg && support < options.rotation_support_ratio)
-    return result;
+  const bool no_parallax =
+      parallax < options.min_parallax_deg && parallax_p90 < options.min_parallax_p90_deg;
+  if (!no_parallax && support < options.rotation_support_ratio) return result;
   RansacResult<RelativePose> out;
   out.report = rot.report;
   out.report.iterations += result.report.iterations;
   out.report.second_iterations += result.report.second_iterations;
   out.report.models_evaluated += result.report.models_evaluated;
   out.report.degeneracy = RansacDegeneracy::kLowParallax;
-  out.report.degeneracy_reason = "median parallax " + std::to_string(parallax) +
-                                 " deg, a rotation keeps " + std::to_string(support) +
+  out.report.degeneracy_reason = "median parallax " + std::to_string(parallax) + " deg (90th percentile " +
+                                 std::to_string(parallax_p90) + "), a rotation keeps " +
+                                 std::to_string(support) +
                                  " of the essential matrix's inliers";
   for (const auto& h : rot.hypotheses) {
     Hypothesis<RelativePose> r;

@@ -155,8 +155,10 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   engine.ransac.seed = PrepareSeed(context);
   if (context.frame->pixel_sigma > 0) engine.ransac.sigma_px = context.frame->pixel_sigma;
   const double focal = context.sensor->camera.fx;
-  engine.min_parallax_deg = std::max(engine.min_parallax_deg,
-                                     options_.min_parallax_sigmas * engine.ransac.sigma_px / focal * 180.0 / M_PI);
+  const double sigma_deg = engine.ransac.sigma_px / focal * 180.0 / M_PI;
+  engine.min_parallax_deg = std::max(engine.min_parallax_deg, options_.min_parallax_sigmas * sigma_deg);
+  engine.min_parallax_p90_deg =
+      std::max(engine.min_parallax_p90_deg, options_.pure_rotation_p90_sigmas * sigma_deg);
   scale_options_ = options_.scale;
   scale_options_.sigma_angle = engine.ransac.sigma_px / focal;
   result_ = EstimateRelativePose(f1, f2, focal, engine);
@@ -179,17 +181,16 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     ro.min_translation_diff = 1.0;
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
-    const double sigma_deg = engine.ransac.sigma_px / focal * 180.0 / M_PI;
     if (rot.report.success && !rot.hypotheses.empty() &&
         ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers) < engine.min_parallax_deg &&
         ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers, 0.9) <
-            options_.pure_rotation_p90_sigmas * sigma_deg) {
+            engine.min_parallax_p90_deg) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
       degenerate.report.degeneracy_reason =
           "rotation-only parallax: median below " + std::to_string(engine.min_parallax_deg) +
-          " deg, 90th percentile below " + std::to_string(options_.pure_rotation_p90_sigmas) + " sigma";
+          " deg, 90th percentile below " + std::to_string(engine.min_parallax_p90_deg) + " deg";
       for (const auto& h : rot.hypotheses) {
         Hypothesis<RelativePose> r;
         r.model.R_1_2 = h.model;

@@ -20,6 +20,11 @@ struct RelativePoseEngineOptions {
   // standstill or pure rotation; the translation direction is then noise, so
   // rotation-only hypotheses (t_1_2 = 0) replace the essential-matrix ones.
   double min_parallax_deg = 0.1;
+  // ... and its 90th percentile below this (deg). Forward motion among far
+  // points has a low median (points near the focus of expansion) but a high
+  // 90th percentile; under noise alone the 90th percentile is about 1.8x the
+  // median.
+  double min_parallax_p90_deg = 0.18;
   // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
   // least this fraction of the essential matrix's inliers, the motion is
   // treated as rotation only (the extra translation explains nothing).

@@ -52,9 +52,9 @@ struct RansacProposalOptions {
   // pixel sigmas (at the focal length), since image noise alone gives a
   // median parallax of about 1.7 sigma.
   double min_parallax_sigmas = 2.5;
-  // ... and the proposal's own check, with a rotation-only model, calls a
-  // frame pure rotation only if the 90th percentile of the parallax is
-  // below this many sigmas too (noise alone: about 3 sigma). Forward motion
+  // ... and its min_parallax_p90_deg to this many (noise alone gives a 90th
+  // percentile of about 3 sigma); the proposal's own check, with a
+  // rotation-only model, uses both thresholds too. Forward motion
   // has a low median (points near the focus of expansion, far points) but
   // a high 90th percentile: KITTI 06 frames 20-25 at 1.2 m a frame have a
   // median of 2 sigma and a 90th percentile of 10 to 30.
