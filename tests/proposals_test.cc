@@ -5,6 +5,8 @@
 // degenerate cases.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -315,6 +317,56 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
   empty.velocity.setZero();
   EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).source, ScaleSource::kInitialBaseline);
   EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).scale, o.initial_baseline);
+}
+
+// Map depths with a symmetric relative error (15%, as the map says): the
+// weighted median of the per-point scales stays unbiased. Weighting each
+// point by its own s_i (the depth term relative_sigma^2 s_i^2 of var(s_i))
+// favoured the small ones: 3.9% low here (0.961). Now 0.991; the rest is
+// bearing noise (the noise-free map of the test above gives 0.979).
+TEST(MonocularScale, DepthNoiseInTheMapDoesNotBiasTheScaleLow) {
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
+  const FrameMeasurements &a = scene.frames[0], &b = scene.frames[1];
+  const SE3 T_1_2 = scene.truth[0].T_w_c.Inverse() * scene.truth[1].T_w_c;
+  std::vector<Eigen::Vector3d> f1, f2;
+  std::vector<int64_t> ids;
+  for (const Feature& fb : b.features)
+    for (const Feature& fa : a.features)
+      if (fa.track_id == fb.track_id) {
+        f1.push_back(fa.bearing);
+        f2.push_back(fb.bearing);
+        ids.push_back(fb.track_id);
+      }
+  std::vector<int> all(f1.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const ScaleRays rays =
+      MakeScaleRays(f1, f2, ids, T_1_2.rotation(), T_1_2.translation().normalized(), all);
+  ASSERT_GT(rays.landmark_ids.size(), 30u);
+  MonocularScaleOptions o;
+  o.sigma_angle = 1.0 / scene.sensor.camera.fx;
+  const double relative_sigma = 0.15, truth = T_1_2.translation().norm();
+  const Eigen::Vector3d centre = scene.truth[0].T_w_c.translation();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  double sum_ratio = 0;
+  const int draws = 200;
+  for (int d = 0; d < draws; ++d) {
+    Particle p;
+    p.T_w_c = scene.truth[0].T_w_c;
+    for (int64_t id : rays.landmark_ids) {
+      const Eigen::Vector3d ray = scene.sim->points_w()[id] - centre;
+      Landmark l;
+      l.x = centre + ray * (1.0 + relative_sigma * n01(rng));
+      l.P = Eigen::Matrix3d::Identity() * std::pow(relative_sigma * ray.norm(), 2);
+      p.map.Set(id, l);
+    }
+    const ScaleEstimate e = EstimateParticleScale(p, rays, 0.05, o);
+    ASSERT_EQ(e.source, ScaleSource::kMap);
+    sum_ratio += e.scale / truth;
+  }
+  const double mean_ratio = sum_ratio / draws;
+  std::cout << "mean scale / truth over " << draws << " map draws: " << mean_ratio << "\n";
+  EXPECT_NEAR(mean_ratio, 1.0, 0.015);
 }
 
 // The mono proposal composes the relative pose with the particle's pose and

@@ -66,8 +66,11 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
   // A map point must lie along the bearing it was matched with (3 deg):
   // otherwise the association, not the depth, is wrong.
   const double cos_max = std::cos(3.0 * M_PI / 180.0);
-  std::vector<std::pair<double, double>> scales;  // (s_i, weight)
-  double weight_sum = 0;
+  // (s_i, angular variance, relative depth variance of the map point)
+  struct Sample {
+    double s, var_angle, var_depth;
+  };
+  std::vector<Sample> samples;
   for (size_t k = 0; k < rays.landmark_ids.size(); ++k) {
     const Landmark* l = particle.map.Find(rays.landmark_ids[k]);
     if (!l) continue;
@@ -92,17 +95,28 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
     const double n2 = txb.squaredNorm();
     if (!(n2 > 1e-12)) continue;
     const double s_i = X.cross(b).dot(txb) / n2;
-    // 1 / var(s_i): the angular noise over the lever |t x b|, and the map's
-    // own depth error (which scales s_i alike).
-    const double var = distance * distance * options.sigma_angle * options.sigma_angle / n2 +
-                       relative_sigma * relative_sigma * s_i * s_i;
-    if (!(var > 0) || !std::isfinite(s_i)) continue;
-    scales.emplace_back(s_i, 1.0 / var);
-    weight_sum += 1.0 / var;
+    // var(s_i): the angular noise over the lever |t x b|, and the map's own
+    // depth error (which scales s_i alike).
+    const double var_angle = distance * distance * options.sigma_angle * options.sigma_angle / n2;
+    if (!(var_angle > 0) || !std::isfinite(s_i)) continue;
+    samples.push_back({s_i, var_angle, relative_sigma * relative_sigma});
   }
   ScaleEstimate e;
-  e.num_points = static_cast<int>(scales.size());
+  e.num_points = static_cast<int>(samples.size());
   if (e.num_points >= options.min_points) {
+    // The depth term of var(s_i) is relative_sigma^2 s^2 at the true s. With
+    // each sample's own s_i in it, smaller samples weigh more and the median
+    // is biased low, frame after frame (4% on the test's noisy map; part of
+    // KITTI 06 mono's scale loss). So it is evaluated at a first estimate
+    // that ignores it.
+    std::vector<std::pair<double, double>> scales;  // (s_i, weight)
+    for (const Sample& x : samples) scales.emplace_back(x.s, 1.0 / x.var_angle);
+    const double s0 = WeightedMedian(scales);
+    double weight_sum = 0;
+    for (size_t k = 0; k < samples.size(); ++k) {
+      scales[k].second = 1.0 / (samples[k].var_angle + samples[k].var_depth * s0 * s0);
+      weight_sum += scales[k].second;
+    }
     e.scale = WeightedMedian(scales);
     // Robust std of the weighted median: 1.4826 times the weighted MAD of the
     // normalised residuals over sqrt(sum of weights).
