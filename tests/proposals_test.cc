@@ -271,13 +271,11 @@ TEST(SE3GaussianMixture, DensityIsTheWeightedSumOfComponents) {
   EXPECT_NEAR(q.LogDensity(T), std::log(expected), 1e-9);
 }
 
-// Monocular scale: a particle whose map holds the true points resolves |t|
-// of the true motion; without map depths it falls back to its speed, then
-// to the first baseline.
-TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
-  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
+// The rays of every feature tracked from frame 0 to frame 1 of `scene`,
+// with the true rotation and translation direction.
+ScaleRays TrueMotionScaleRays(const Scene& scene, SE3* T_1_2) {
   const FrameMeasurements &a = scene.frames[0], &b = scene.frames[1];
-  const SE3 T_1_2 = scene.truth[0].T_w_c.Inverse() * scene.truth[1].T_w_c;
+  *T_1_2 = scene.truth[0].T_w_c.Inverse() * scene.truth[1].T_w_c;
   std::vector<Eigen::Vector3d> f1, f2;
   std::vector<int64_t> ids;
   for (const Feature& fb : b.features)
@@ -289,8 +287,16 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
       }
   std::vector<int> all(f1.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  const ScaleRays depths =
-      MakeScaleRays(f1, f2, ids, T_1_2.rotation(), T_1_2.translation().normalized(), all);
+  return MakeScaleRays(f1, f2, ids, T_1_2->rotation(), T_1_2->translation().normalized(), all);
+}
+
+// Monocular scale: a particle whose map holds the true points resolves |t|
+// of the true motion; without map depths it falls back to its speed, then
+// to the first baseline.
+TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
+  SE3 T_1_2;
+  const ScaleRays depths = TrueMotionScaleRays(scene, &T_1_2);
   ASSERT_GT(depths.landmark_ids.size(), 10u);
   Particle p;
   p.T_w_c = scene.truth[0].T_w_c;
@@ -326,21 +332,8 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
 // bearing noise (the noise-free map of the test above gives 0.979).
 TEST(MonocularScale, DepthNoiseInTheMapDoesNotBiasTheScaleLow) {
   const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
-  const FrameMeasurements &a = scene.frames[0], &b = scene.frames[1];
-  const SE3 T_1_2 = scene.truth[0].T_w_c.Inverse() * scene.truth[1].T_w_c;
-  std::vector<Eigen::Vector3d> f1, f2;
-  std::vector<int64_t> ids;
-  for (const Feature& fb : b.features)
-    for (const Feature& fa : a.features)
-      if (fa.track_id == fb.track_id) {
-        f1.push_back(fa.bearing);
-        f2.push_back(fb.bearing);
-        ids.push_back(fb.track_id);
-      }
-  std::vector<int> all(f1.size());
-  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  const ScaleRays rays =
-      MakeScaleRays(f1, f2, ids, T_1_2.rotation(), T_1_2.translation().normalized(), all);
+  SE3 T_1_2;
+  const ScaleRays rays = TrueMotionScaleRays(scene, &T_1_2);
   ASSERT_GT(rays.landmark_ids.size(), 30u);
   MonocularScaleOptions o;
   o.sigma_angle = 1.0 / scene.sensor.camera.fx;
