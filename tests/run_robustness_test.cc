@@ -133,8 +133,9 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
 // Forward motion among far points is not pure rotation: KITTI 06 frames
 // 18-26 (1.2 m a frame) have a median rotation-compensated parallax near the
 // no-parallax threshold but a 90th percentile of 10-30 sigma. With the 90th
-// percentile test switched off (the rule before 95b05ad) several of them are
-// mislabelled, and the translation comes from the motion model.
+// percentile test switched off (a low median alone meaning no parallax)
+// several of them are mislabelled, and the translation comes from the
+// motion model.
 TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
   RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
   TempDir tmp;

@@ -113,6 +113,9 @@ TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
 // signed error stays small there, where a parabola through SAD costs pulls
 // the estimate toward the integer (pixel locking: KITTI 06's disparities
 // piled up within 0.1 px of integers, 26% of them against 20% uniform).
+// The right image is shifted by linear interpolation, so its SAD cost is
+// near the V fit's ideal; the V fit's slight overcorrection on KITTI
+// (24% within 0.1 px of a half) does not show here.
 TEST(StereoMatcher, SubpixelDisparityIsNotPulledToTheInteger) {
   const StereoRig rig{{500, 500, 320, 240, 640, 480}, 0.5};
   StereoMatcher matcher(StereoMatcherOptions{}, rig);

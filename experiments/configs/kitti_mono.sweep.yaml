@@ -10,7 +10,9 @@ config:
   # (06), from the images alone. The monocular no-parallax test scales with
   # it: at 1 px, 25 to 40 of 01's 50 frames were called pure rotation (rs_mono_5pt
   # ATE Sim3 median 4.74 m over 5 seeds; 0.96 m at 0.6 px). Stereo at 0.6 px
-  # was mixed (01 better, 06 worse), so kitti_base.yaml keeps 1 px.
+  # was mixed (01 better, 06 worse), so kitti_base.yaml keeps 1 px. It is the
+  # noise of every proposal in the grid (weights, covariances), not only of
+  # the no-parallax test.
   frontend: {pixel_sigma: 0.6}
   estimator: {proposal: rs_mono_5pt}
 grid:

@@ -148,8 +148,9 @@ void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o) {
   b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
          {FivePointSolver::kStewenius, FivePointSolver::kNister});
   b.Field("check_cheirality", &o->check_cheirality);
-  b.Field("min_parallax_deg", &o->min_parallax_deg, "median parallax of no motion");
-  b.Field("min_parallax_p90_deg", &o->min_parallax_p90_deg, "its 90th percentile");
+  b.Field("min_parallax_deg", &o->min_parallax_deg,
+          "deg; median below this and 90th percentile below min_parallax_p90_deg: rotation-only");
+  b.Field("min_parallax_p90_deg", &o->min_parallax_p90_deg, "deg; see min_parallax_deg");
   b.Field("rotation_support_ratio", &o->rotation_support_ratio);
   b.CheckValid(o);
 }
@@ -176,9 +177,10 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
   b.Section("fallback", &o->fallback, BindConstantVelocityOptions,
             "motion model when RANSAC has no model");
   b.Field("degenerate_inflation", &o->degenerate_inflation);
-  b.Field("min_parallax_sigmas", &o->min_parallax_sigmas);
+  b.Field("min_parallax_sigmas", &o->min_parallax_sigmas,
+          "raises the engine's min_parallax_deg to this many pixel sigmas");
   b.Field("pure_rotation_p90_sigmas", &o->pure_rotation_p90_sigmas,
-          "90th-percentile parallax of a pure rotation, sigmas");
+          "raises the engine's min_parallax_p90_deg to this many pixel sigmas");
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);
@@ -209,7 +211,8 @@ void BindFivePointRejectionOptions(Binder& b, FivePointRejectionOptions* o) {
   b.Field("local_optimization", &o->local_optimization);
   b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
          {FivePointSolver::kStewenius, FivePointSolver::kNister});
-  b.Field("min_parallax_deg", &o->min_parallax_deg, "below: rotation-only hypotheses");
+  b.Field("min_parallax_deg", &o->min_parallax_deg,
+          "median parallax below this (90th percentile below 1.8x): rotation-only");
   b.CheckValid(o);
 }
 

@@ -187,7 +187,7 @@ bool StereoMatcher::Refine(const cv::Mat& left_image, const cv::Mat& right_image
   // disparities within 0.1 px of an integer and 14% within 0.1 px of a half
   // (20% each if unbiased); the V fit 15% and 24%, a smaller bias the other way.
   const double slope = std::max(a, c) - b;
-  const double delta = slope > 0 ? 0.5 * (a - c) / slope : 0.0;
+  const double delta = slope > 0 ? 0.5 * (a - c) / slope : 0.0;  // |delta| <= 0.5
   if (std::abs(delta) > 1) return false;
   const double ur_at_ul = ur0 + (best - s) + delta;
   *refined = ur_at_ul + (left_pt.x - ul);

@@ -29,6 +29,9 @@ RelativePoseEngineOptions FivePointRejectionOptions::EngineOptions(uint64_t seed
   e.ransac.seed = seed;
   e.solver = solver;
   e.min_parallax_deg = min_parallax_deg;
+  // The 90th percentile's threshold keeps the noise-only ratio to the
+  // median's (hypothesis_engine.h), so min_parallax_deg alone sets both.
+  e.min_parallax_p90_deg = kParallaxP90OverMedian * min_parallax_deg;
   return e;
 }
 

@@ -106,9 +106,9 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
   if (e.num_points >= options.min_points) {
     // The depth term of var(s_i) is relative_sigma^2 s^2 at the true s. With
     // each sample's own s_i in it, smaller samples weigh more and the median
-    // is biased low, frame after frame (4% on the test's noisy map; part of
-    // KITTI 06 mono's scale loss). So it is evaluated at a first estimate
-    // that ignores it.
+    // is biased low, frame after frame (4.5% on the test's noisy map, 1.6%
+    // this way; part of KITTI 06 mono's scale loss). So it is evaluated at a
+    // first estimate that ignores it.
     std::vector<std::pair<double, double>> scales;  // (s_i, weight)
     for (const Sample& x : samples) scales.emplace_back(x.s, 1.0 / x.var_angle);
     const double s0 = WeightedMedian(scales);

@@ -26,7 +26,9 @@ struct FivePointRejectionOptions {
   // the motion). The engine still polishes its best hypothesis on its inliers.
   bool local_optimization = false;
   FivePointSolver solver = FivePointSolver::kStewenius;
-  double min_parallax_deg = 0.1;  // below: rotation-only hypotheses (hypothesis_engine.h)
+  // Median parallax below this (and its 90th percentile below 1.8 times it):
+  // rotation-only hypotheses (hypothesis_engine.h).
+  double min_parallax_deg = 0.1;
   bool IsValid(std::string* error) const;
   // The engine's options for one frame, seeded with `seed`.
   RelativePoseEngineOptions EngineOptions(uint64_t seed) const;

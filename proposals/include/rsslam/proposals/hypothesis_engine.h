@@ -12,6 +12,10 @@
 
 namespace rsslam {
 
+// The 90th percentile over the median of a Rayleigh distribution,
+// sqrt(ln 10 / ln 2): the parallax that image noise alone gives.
+inline constexpr double kParallaxP90OverMedian = 1.8226;
+
 struct RelativePoseEngineOptions {
   RansacOptions ransac;
   FivePointSolver solver = FivePointSolver::kStewenius;
@@ -22,8 +26,8 @@ struct RelativePoseEngineOptions {
   double min_parallax_deg = 0.1;
   // ... and its 90th percentile below this (deg). Forward motion among far
   // points has a low median (points near the focus of expansion) but a high
-  // 90th percentile; under noise alone the 90th percentile is about 1.8x the
-  // median.
+  // 90th percentile; under noise alone (Rayleigh) the 90th percentile is
+  // kParallaxP90OverMedian times the median.
   double min_parallax_p90_deg = 0.18;
   // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
   // least this fraction of the essential matrix's inliers, the motion is
