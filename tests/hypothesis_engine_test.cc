@@ -290,6 +290,28 @@ TEST(HypothesisEngine, PureRotationIsDetectedAndGivesRotationOnlyHypotheses) {
   EXPECT_EQ(result.best().covariance.rows(), 3);
 }
 
+// The no-parallax rule's statistic: bearings 0.1 to 1.0 deg apart, every
+// 0.1 deg; the quantile is the element at floor(q n), clamped to the set.
+TEST(HypothesisEngine, ParallaxQuantileOfKnownAngles) {
+  std::vector<Eigen::Vector3d> f1, f2;
+  std::vector<int> all;
+  for (int k = 1; k <= 10; ++k) {
+    f1.push_back(Eigen::Vector3d::UnitZ());
+    f2.push_back(ExpSO3(Eigen::Vector3d(0.1 * k * M_PI / 180.0, 0, 0)) * Eigen::Vector3d::UnitZ());
+    all.push_back(k - 1);
+  }
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, all), 0.6, 1e-9);
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, all, 0.9), 1.0, 1e-9);
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, all, 0.0), 0.1, 1e-9);
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, all, 2.0), 1.0, 1e-9);
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, {0, 1, 2}), 0.2, 1e-9);
+  EXPECT_EQ(ParallaxQuantileDeg(f1, f2, I, {}), 0.0);
+  // The rotation is compensated: R_1_2 = the rotation of pair 4 leaves it 0.
+  const Eigen::Matrix3d R4 = ExpSO3(Eigen::Vector3d(0.4 * M_PI / 180.0, 0, 0)).transpose();
+  EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, R4, {3}), 0.0, 1e-6);
+}
+
 TEST(HypothesisEngine, TooFewCorrespondencesIsReportedNotCrashed) {
   const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 4, 0.0, 0.5, 6);
   const auto result = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, {});
