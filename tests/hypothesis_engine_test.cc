@@ -307,6 +307,16 @@ TEST(HypothesisEngine, ParallaxQuantileOfKnownAngles) {
   EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, all, 2.0), 1.0, 1e-9);
   EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, I, {0, 1, 2}), 0.2, 1e-9);
   EXPECT_EQ(ParallaxQuantileDeg(f1, f2, I, {}), 0.0);
+  // Both quantiles of the no-parallax rule from one pass, and the rule.
+  const ParallaxQuantiles q = MeasureParallax(f1, f2, I, all);
+  EXPECT_NEAR(q.median_deg, 0.6, 1e-9);
+  EXPECT_NEAR(q.p90_deg, 1.0, 1e-9);
+  RelativePoseEngineOptions o;
+  o.min_parallax_deg = 0.65;
+  o.min_parallax_p90_deg = 1.05;
+  EXPECT_TRUE(NoParallax(q, o));
+  o.min_parallax_p90_deg = 0.95;  // a low median alone is not enough
+  EXPECT_FALSE(NoParallax(q, o));
   // The rotation is compensated: R_1_2 = the rotation of pair 4 leaves it 0.
   const Eigen::Matrix3d R4 = ExpSO3(Eigen::Vector3d(0.4 * M_PI / 180.0, 0, 0)).transpose();
   EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, R4, {3}), 0.0, 1e-6);

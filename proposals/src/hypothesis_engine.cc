@@ -17,21 +17,51 @@ bool RelativePoseEngineOptions::IsValid(std::string* error) const {
   return true;
 }
 
-double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& f1,
-                           const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
-                           const std::vector<int>& indices, double quantile) {
-  if (indices.empty()) return 0.0;
+namespace {
+
+std::vector<double> ParallaxAnglesDeg(const std::vector<Eigen::Vector3d>& f1,
+                                      const std::vector<Eigen::Vector3d>& f2,
+                                      const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices) {
   std::vector<double> angles;
   angles.reserve(indices.size());
   for (int i : indices) {
     const Eigen::Vector3d a = f1[i], b = R_1_2 * f2[i];
     angles.push_back(std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI);
   }
-  const size_t k = std::min(angles.size() - 1,
-                             static_cast<size_t>(std::clamp(quantile, 0.0, 1.0) * angles.size()));
-  auto mid = angles.begin() + k;
-  std::nth_element(angles.begin(), mid, angles.end());
-  return *mid;
+  return angles;
+}
+
+// The element at floor(q n) (clamped to the set); reorders `angles`.
+double Quantile(std::vector<double>* angles, double quantile) {
+  if (angles->empty()) return 0.0;
+  const size_t k = std::min(angles->size() - 1,
+                            static_cast<size_t>(std::clamp(quantile, 0.0, 1.0) * angles->size()));
+  std::nth_element(angles->begin(), angles->begin() + k, angles->end());
+  return (*angles)[k];
+}
+
+}  // namespace
+
+double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& f1,
+                           const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
+                           const std::vector<int>& indices, double quantile) {
+  std::vector<double> angles = ParallaxAnglesDeg(f1, f2, R_1_2, indices);
+  return Quantile(&angles, quantile);
+}
+
+ParallaxQuantiles MeasureParallax(const std::vector<Eigen::Vector3d>& f1,
+                                  const std::vector<Eigen::Vector3d>& f2,
+                                  const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices) {
+  std::vector<double> angles = ParallaxAnglesDeg(f1, f2, R_1_2, indices);
+  ParallaxQuantiles q;
+  q.median_deg = Quantile(&angles, 0.5);
+  q.p90_deg = Quantile(&angles, 0.9);
+  return q;
+}
+
+bool NoParallax(const ParallaxQuantiles& parallax, const RelativePoseEngineOptions& options) {
+  return parallax.median_deg < options.min_parallax_deg &&
+         parallax.p90_deg < options.min_parallax_p90_deg;
 }
 
 RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3d>& f1,
@@ -56,22 +86,19 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                                              rotation_options.max_iterations);
   const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, rotation_options);
   if (!rot.report.success) return result;
-  const double parallax =
-      ParallaxQuantileDeg(f1, f2, result.best().model.R_1_2, result.best().inliers);
-  const double parallax_p90 =
-      ParallaxQuantileDeg(f1, f2, result.best().model.R_1_2, result.best().inliers, 0.9);
+  const ParallaxQuantiles parallax =
+      MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
   const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
-  const bool no_parallax =
-      parallax < options.min_parallax_deg && parallax_p90 < options.min_parallax_p90_deg;
-  if (!no_parallax && support < options.rotation_support_ratio) return result;
+  if (!NoParallax(parallax, options) && support < options.rotation_support_ratio) return result;
   RansacResult<RelativePose> out;
   out.report = rot.report;
   out.report.iterations += result.report.iterations;
   out.report.second_iterations += result.report.second_iterations;
   out.report.models_evaluated += result.report.models_evaluated;
   out.report.degeneracy = RansacDegeneracy::kLowParallax;
-  out.report.degeneracy_reason = "median parallax " + std::to_string(parallax) + " deg (90th percentile " +
-                                 std::to_string(parallax_p90) + "), a rotation keeps " +
+  out.report.degeneracy_reason = "median parallax " + std::to_string(parallax.median_deg) +
+                                 " deg (90th percentile " + std::to_string(parallax.p90_deg) +
+                                 "), a rotation keeps " +
                                  std::to_string(support) +
                                  " of the essential matrix's inliers";
   for (const auto& h : rot.hypotheses) {

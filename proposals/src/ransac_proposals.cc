@@ -155,12 +155,13 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   engine.ransac.seed = PrepareSeed(context);
   if (context.frame->pixel_sigma > 0) engine.ransac.sigma_px = context.frame->pixel_sigma;
   const double focal = context.sensor->camera.fx;
-  const double sigma_deg = engine.ransac.sigma_px / focal * 180.0 / M_PI;
+  const double sigma_rad = engine.ransac.sigma_px / focal;
+  const double sigma_deg = sigma_rad * 180.0 / M_PI;
   engine.min_parallax_deg = std::max(engine.min_parallax_deg, options_.min_parallax_sigmas * sigma_deg);
   engine.min_parallax_p90_deg =
       std::max(engine.min_parallax_p90_deg, options_.pure_rotation_p90_sigmas * sigma_deg);
   scale_options_ = options_.scale;
-  scale_options_.sigma_angle = engine.ransac.sigma_px / focal;
+  scale_options_.sigma_angle = sigma_rad;
   result_ = EstimateRelativePose(f1, f2, focal, engine);
   report_.ransac = result_.report;
   if (!result_.report.success || result_.hypotheses.empty() || !AnySupported(result_)) {
@@ -182,9 +183,7 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
     if (rot.report.success && !rot.hypotheses.empty() &&
-        ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers) < engine.min_parallax_deg &&
-        ParallaxQuantileDeg(f1, f2, rot.best().model, result_.best().inliers, 0.9) <
-            engine.min_parallax_p90_deg) {
+        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), engine)) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;

@@ -51,4 +51,16 @@ double ParallaxQuantileDeg(const std::vector<Eigen::Vector3d>& bearings_1,
                            const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices,
                            double quantile = 0.5);
 
+// The two quantiles the no-parallax rule reads, from one pass over the angles.
+struct ParallaxQuantiles {
+  double median_deg = 0;
+  double p90_deg = 0;
+};
+ParallaxQuantiles MeasureParallax(const std::vector<Eigen::Vector3d>& bearings_1,
+                                  const std::vector<Eigen::Vector3d>& bearings_2,
+                                  const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices);
+// Standstill or pure rotation: the median below options.min_parallax_deg and
+// the 90th percentile below options.min_parallax_p90_deg.
+bool NoParallax(const ParallaxQuantiles& parallax, const RelativePoseEngineOptions& options);
+
 }  // namespace rsslam
