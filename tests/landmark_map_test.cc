@@ -4,6 +4,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <vector>
 
 #include "rsslam/core/landmark_map.h"
@@ -197,29 +198,81 @@ TEST(LandmarkMap, SetSortedAppendingBuildsABalancedTreeFromFewNewNodes) {
   EXPECT_LT(batch_new, size_t(k) + 4 * static_cast<size_t>(base.height()));
 }
 
-// Random batches of insertions and replacements against std::map: the same
-// contents and a valid AVL tree after every batch, whatever the mix.
+// Random batches of insertions, replacements and erasures (of present and
+// absent keys) against std::map: the same contents and a valid AVL tree
+// after every batch, whatever the mix.
 TEST(LandmarkMap, SetSortedMatchesAReferenceMapOverRandomBatches) {
   CounterRng rng(11, 0, 0, RngStream::kTest);
   IntMap map;
   std::map<int64_t, int> reference;
-  for (int round = 0; round < 200; ++round) {
-    std::map<int64_t, int> batch;
+  size_t erased_present = 0, erased_absent = 0;
+  for (int round = 0; round < 300; ++round) {
+    std::map<int64_t, std::optional<int>> batch;  // nullopt: erase
     const int size = static_cast<int>(rng.Uniform() * 60);
     const double spread = round % 3 == 0 ? 50.0 : 5000.0;  // clustered or spread keys
     const double base_key = rng.Uniform() * 5000.0;
-    for (int i = 0; i < size; ++i)
-      batch[static_cast<int64_t>(base_key + rng.Uniform() * spread)] = round * 1000 + i;
+    // Erasure-heavy rounds empty parts of the tree, down to single nodes.
+    const double erase_fraction = round % 4 == 0 ? 0.9 : 0.3;
+    for (int i = 0; i < size; ++i) {
+      const auto key = static_cast<int64_t>(base_key + rng.Uniform() * spread);
+      if (rng.Uniform() < erase_fraction) batch[key] = std::nullopt;
+      else batch[key] = round * 1000 + i;
+    }
     std::vector<IntMap::Replacement> sorted;
     for (const auto& [key, value] : batch) {
-      sorted.emplace_back(key, std::make_shared<const int>(value));
-      reference[key] = value;
+      if (value) {
+        sorted.emplace_back(key, std::make_shared<const int>(*value));
+        reference[key] = *value;
+      } else {
+        sorted.emplace_back(key, nullptr);
+        const bool present = reference.erase(key) == 1;
+        erased_present += present ? 1 : 0;
+        erased_absent += present ? 0 : 1;
+      }
     }
     map.SetSorted(sorted);
     ASSERT_TRUE(map.CheckInvariants()) << "round " << round;
     ASSERT_EQ(map.size(), reference.size()) << "round " << round;
   }
+  EXPECT_GT(erased_present, 500u);
+  EXPECT_GT(erased_absent, 500u);
+  EXPECT_GT(reference.size(), 500u);
+  EXPECT_EQ(map.Keys().size(), reference.size());
   for (const auto& [key, value] : reference) EXPECT_EQ(*map.Find(key), value);
+}
+
+// Erasing in a batch leaves the other versions alone, shares what it does
+// not touch, and erasing only absent keys copies nothing.
+TEST(LandmarkMap, SetSortedErasesLikeEraseOneByOne) {
+  IntMap base;
+  for (int k = 0; k < 1000; ++k) base.Set(k, k);
+  IntMap batched = base, one_by_one = base;
+  std::vector<IntMap::Replacement> erase;
+  for (int k = 100; k < 400; k += 3) {
+    erase.emplace_back(k, nullptr);
+    one_by_one.Erase(k);
+  }
+  batched.SetSorted(erase);
+  EXPECT_EQ(batched.Keys(), one_by_one.Keys());
+  EXPECT_TRUE(batched.CheckInvariants());
+  EXPECT_EQ(base.size(), 1000u);
+  EXPECT_NE(base.Find(100), nullptr);
+  EXPECT_EQ(batched.Find(100), nullptr);
+  // Far fewer nodes than 100 single erasures, each copying a root path.
+  const size_t new_nodes = IntMap::Memory({&base, &batched}).unique_nodes - base.size();
+  EXPECT_LT(new_nodes, 250u);
+
+  IntMap absent = base;
+  absent.SetSorted({{-5, nullptr}, {5000, nullptr}});
+  EXPECT_EQ(absent.root(), base.root());
+  EXPECT_EQ(absent.size(), 1000u);
+
+  std::vector<IntMap::Replacement> all;
+  for (int k = 0; k < 1000; ++k) all.emplace_back(k, nullptr);
+  IntMap emptied = base;
+  emptied.SetSorted(all);
+  EXPECT_TRUE(emptied.empty());
+  EXPECT_EQ(emptied.root(), nullptr);
 }
 
 TEST(LandmarkMap, FindSortedEqualsFindForEveryKeyOfABatch) {

@@ -288,9 +288,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
   LandmarkMap& map = particle.map;
   const bool batch_updates = association.batch_updates;
-  // New and updated landmarks are written back in one SetSorted at the end
-  // (one pass over the union of their tree paths) unless a landmark id occurs
-  // twice this frame, when a later feature must see the earlier update.
+  // New, updated and deleted landmarks are written back in one SetSorted at
+  // the end (one pass over the union of their tree paths) unless a landmark
+  // id occurs twice this frame, when a later feature must see the earlier
+  // update. Each id gets at most one entry: the features' ids are distinct,
+  // and the unobserved ones are not among them.
   std::vector<LandmarkMap::Replacement> pending;
   if (batch_updates)
     pending.reserve(frame.features.size() + association.unobserved_active.size());
@@ -298,14 +300,18 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     if (batch_updates) pending.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
     else map.Set(id, std::move(l));
   };
+  auto erase = [&](int64_t id) {
+    if (batch_updates) pending.emplace_back(id, nullptr);
+    else map.Erase(id);
+    ++result->deleted;
+  };
   auto poorly_observed = [&](int observed, int predicted) {
     return predicted >= options_.deletion_min_predicted &&
            observed < options_.deletion_min_ratio * predicted;
   };
   auto maybe_delete = [&](int64_t id, const Landmark& l) {
     if (!poorly_observed(l.num_observed, l.num_predicted)) return false;
-    map.Erase(id);
-    ++result->deleted;
+    erase(id);
     return true;
   };
   // The frames a landmark went unobserved but predicted in view, up to the
@@ -436,8 +442,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     ++e.predicted_since_seen;
     if (poorly_observed(e.landmark->num_observed,
                         e.landmark->num_predicted + e.predicted_since_seen)) {
-      map.Erase(e.id);
-      ++result->deleted;
+      erase(e.id);
       e.landmark = nullptr;
     }
   }
@@ -590,7 +595,11 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     }
     // The best particle's first copy keeps being "best" for the estimates.
     best_ = static_cast<int>(std::lower_bound(ancestors.begin(), ancestors.end(), best_) - ancestors.begin());
-    particles_ = std::move(next);
+    std::swap(particles_, next);
+    // The dropped particles free the landmarks and tree nodes no survivor
+    // shares, most of a frame's new ones: one particle a task (the counts
+    // are atomic), on every thread, not serially here.
+    pool_->ParallelFor(n, [&](int i) { next[i] = Particle(); });
     summary.resampled = true;
   }
   const auto t3 = std::chrono::steady_clock::now();

@@ -83,25 +83,26 @@ class PersistentMap {
     root_ = SetRec(root_, key, std::move(value), &inserted);
     if (inserted) ++size_;
   }
-  // Inserts or replaces many values in one pass: `sorted` is ascending by
-  // key, without duplicates. The new nodes are about the union of the keys'
-  // root paths (AVL union by join: Blelloch, Ferizovic & Sun, "Just Join for
-  // Parallel Ordered Sets", SPAA 2016), so k updates or insertions of nearby
-  // keys allocate about k + log M nodes where k calls of Set allocate
-  // k log M (most of them freed at once by the next call). Replacing only
-  // keeps the shape. This keeps FastSLAM's step time nearly flat in M: a
-  // frame's landmarks are mostly recent tracks, hence nearby ids, and new
-  // tracks have the largest ids. Throws std::logic_error, leaving the map
-  // unchanged, when the order is wrong.
+  // Inserts, replaces or (value nullptr) erases many keys in one pass:
+  // `sorted` is ascending by key, without duplicates. The new nodes are about
+  // the union of the keys' root paths (AVL union and difference by join:
+  // Blelloch, Ferizovic & Sun, "Just Join for Parallel Ordered Sets", SPAA
+  // 2016), so k changes of nearby keys allocate about k + log M nodes where
+  // k calls of Set or Erase allocate k log M (most of them freed at once by
+  // the next call). Replacing only keeps the shape; erasing an absent key
+  // does nothing. This keeps FastSLAM's step time nearly flat in M: a frame's
+  // landmarks are mostly recent tracks, hence nearby ids, and new tracks have
+  // the largest ids. Throws std::logic_error, leaving the map unchanged, when
+  // the order is wrong.
   using Replacement = std::pair<Key, std::shared_ptr<const V>>;
   void SetSorted(const std::vector<Replacement>& sorted) {
     for (size_t i = 1; i < sorted.size(); ++i)
       if (!(sorted[i - 1].first < sorted[i].first))
         throw std::logic_error("PersistentMap::SetSorted: keys not strictly ascending");
     if (sorted.empty()) return;
-    size_t inserted = 0;
-    root_ = SetSortedRec(root_, sorted.data(), sorted.data() + sorted.size(), &inserted);
-    size_ += inserted;
+    Counts counts;
+    root_ = SetSortedRec(root_, sorted.data(), sorted.data() + sorted.size(), &counts);
+    size_ = size_ + counts.inserted - counts.erased;
   }
   // Removes key; returns false when it was absent (then nothing is copied).
   bool Erase(Key key) {
@@ -211,24 +212,48 @@ class PersistentMap {
     if (hr > hl + 1) return Balance(r->key, r->value, Join(l, key, value, r->left), r->right);
     return Make(key, value, l, r);
   }
-  // A balanced tree of a sorted batch.
+  // A balanced tree of a sorted batch's values (erasures skipped).
   static NodePtr Build(const Replacement* begin, const Replacement* end) {
-    if (begin == end) return nullptr;
-    const Replacement* mid = begin + (end - begin) / 2;
-    return Make(mid->first, mid->second, Build(begin, mid), Build(mid + 1, end));
+    std::vector<const Replacement*> present;
+    present.reserve(static_cast<size_t>(end - begin));
+    for (const Replacement* r = begin; r != end; ++r)
+      if (r->second) present.push_back(r);
+    return BuildRec(present.data(), present.data() + present.size());
   }
+  static NodePtr BuildRec(const Replacement* const* begin, const Replacement* const* end) {
+    if (begin == end) return nullptr;
+    const Replacement* const* mid = begin + (end - begin) / 2;
+    return Make((*mid)->first, (*mid)->second, BuildRec(begin, mid), BuildRec(mid + 1, end));
+  }
+  // l and r joined without a middle key (every key of l below every key of r).
+  static NodePtr Join2(const NodePtr& l, const NodePtr& r) {
+    if (!l) return r;
+    if (!r) return l;
+    NodePtr min;
+    NodePtr rest = EraseMin(r, &min);
+    return Join(l, min->key, min->value, rest);
+  }
+  struct Counts {
+    size_t inserted = 0, erased = 0;
+  };
   static NodePtr SetSortedRec(const NodePtr& n, const Replacement* begin, const Replacement* end,
-                              size_t* inserted) {
+                              Counts* counts) {
     if (begin == end) return n;  // nothing below changes: share the subtree
     if (!n) {
-      *inserted += static_cast<size_t>(end - begin);
+      for (const Replacement* r = begin; r != end; ++r) counts->inserted += r->second ? 1 : 0;
       return Build(begin, end);
     }
     const Replacement* mid = std::lower_bound(
         begin, end, n->key, [](const Replacement& r, Key key) { return r.first < key; });
     const bool here = mid != end && mid->first == n->key;
-    NodePtr left = SetSortedRec(n->left, begin, mid, inserted);
-    NodePtr right = SetSortedRec(n->right, here ? mid + 1 : mid, end, inserted);
+    NodePtr left = SetSortedRec(n->left, begin, mid, counts);
+    NodePtr right = SetSortedRec(n->right, here ? mid + 1 : mid, end, counts);
+    if (here && !mid->second) {
+      ++counts->erased;
+      return Join2(left, right);
+    }
+    // Only absent keys erased below: nothing changed, share the subtree.
+    if (!here && left == n->left && right == n->right) return n;
     return Join(left, n->key, here ? mid->second : n->value, right);
   }
   static void FindSortedRec(const Node* n, const Key* begin, const Key* end, const Key* base,
