@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "rsslam/core/errors.h"
+#include "rsslam/core/worker_thread.h"
 #include "rsslam/experiments/config_options.h"
 #include "rsslam/experiments/config_schema.h"
 #include "rsslam/experiments/json.h"
@@ -63,28 +64,59 @@ size_t FramesToRun(size_t available, size_t max_frames) {
   return max_frames > 0 && max_frames < available ? max_frames : available;
 }
 
-// Images through the frontend (none: the images themselves), loading frame
-// i + 1 while frame i is processed.
-class ImageSource : public FrameSource {
+// Frame i + 1 loaded (read or rendered) on a second thread while the caller
+// works on frame i. Loading is a pure function of the index, so what comes
+// out does not depend on the overlap.
+class Prefetcher {
  public:
   using Loader = std::function<Frame(size_t)>;
+  Prefetcher(Loader load, size_t frames) : load_(std::move(load)), frames_(frames) {}
+  // Frame i; the calls must come with i = 0, 1, 2, ... (i + 1 is prefetched).
+  Frame Get(size_t i) {
+    Frame frame = pending_.valid() ? pending_.get() : load_(i);
+    if (i + 1 < frames_) pending_ = worker_.Submit([this, i] { return load_(i + 1); });
+    return frame;
+  }
+
+ private:
+  Loader load_;
+  size_t frames_;
+  std::future<Frame> pending_;
+  WorkerThread worker_;  // last: its destructor finishes the pending load first
+};
+
+// Images through the frontend (none: the images themselves), one frame
+// ahead: while the caller's estimator works on frame i, frame i + 1 goes
+// through the frontend on a second thread (and frame i + 2 is loaded). The
+// frontend does not depend on the estimator, and its frames still go
+// through it in order, one at a time, so the measurements are the same as
+// without the overlap. An error of frame i + 1 (a bad image) is thrown by
+// the Next() that returns it, after frame i's outputs are written.
+class ImageSource : public FrameSource {
+ public:
+  using Loader = Prefetcher::Loader;
 
   ImageSource(SourceInfo info, std::unique_ptr<Frontend> frontend, Loader load)
-      : frontend_(std::move(frontend)), load_(std::move(load)) {
+      : frontend_(std::move(frontend)), images_(std::move(load), info.frames) {
     info_ = std::move(info);
   }
-  ~ImageSource() override {
-    if (pending_.valid()) pending_.wait();
-  }
-
   SourceFrame Next() override {
     if (next_ >= info_.frames) throw std::out_of_range("FrameSource::Next: past the last frame");
+    SourceFrame out = pending_.valid() ? pending_.get() : Produce(next_);
+    ++next_;
+    if (next_ < info_.frames)
+      pending_ = worker_.Submit([this, i = next_] { return Produce(i); });
+    return out;
+  }
+
+ private:
+  // Runs on one thread at a time: the next Produce starts after this one's
+  // result was taken.
+  SourceFrame Produce(size_t i) {
     const Stopwatch wait;
-    Frame frame = pending_.valid() ? pending_.get() : load_(next_);
+    Frame frame = images_.Get(i);
     SourceFrame out;
     out.load_ms = wait.Milliseconds();
-    ++next_;
-    if (next_ < info_.frames) pending_ = std::async(std::launch::async, load_, next_);
     out.index = frame.index;
     out.timestamp = frame.timestamp;
     out.T_w_c_true = frame.T_w_c;
@@ -96,13 +128,12 @@ class ImageSource : public FrameSource {
     }
     return out;
   }
-  const Frontend* frontend() const override { return frontend_.get(); }
 
- private:
   std::unique_ptr<Frontend> frontend_;
-  Loader load_;
+  Prefetcher images_;
   size_t next_ = 0;
-  std::future<Frame> pending_;
+  std::future<SourceFrame> pending_;  // frame next_, under way
+  WorkerThread worker_;  // last: its destructor finishes the pending frame first
 };
 
 class FeatureSimSource : public FrameSource {
@@ -160,8 +191,9 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
   std::unordered_map<int64_t, Eigen::Vector3d> previous;
   // Never past the run's own frames (dataset.max_frames).
   const size_t n = std::min(frames, static_cast<size_t>(config.self_calibration.frames));
+  Prefetcher images(load, n);
   for (size_t i = 0; i < n; ++i) {
-    const FrameMeasurements m = frontend->Process(load(i));
+    const FrameMeasurements m = frontend->Process(images.Get(i));
     if (m.skipped) continue;  // the gate matches the next frame against the last processed one
     std::unordered_map<int64_t, Eigen::Vector3d> current;
     StereoPointPairs pair;

@@ -8,6 +8,7 @@
 
 #include "frontend_util.h"
 #include "rsslam/core/errors.h"
+#include "rsslam/core/worker_thread.h"
 
 namespace rsslam {
 
@@ -84,7 +85,7 @@ class StereoFrontend : public Frontend {
     // The image by value: cv::Mat shares the pixels and keeps them alive.
     const cv::Mat image = frame.right;
     FeatureExtractor* extractor = right_extractor_.get();
-    right_ = std::async(std::launch::async, [extractor, image] { return extractor->Extract(image); });
+    right_ = right_worker_.Submit([extractor, image] { return extractor->Extract(image); });
   }
 
  private:
@@ -95,10 +96,11 @@ class StereoFrontend : public Frontend {
     return s;
   }
   StereoMatcher matcher_;
-  // Its own extractor (Extract is not shared between threads); declared
-  // before right_, whose destructor waits for a running extraction.
+  // Its own extractor (Extract is not shared between threads), declared
+  // before the worker, whose destructor finishes a running extraction.
   std::unique_ptr<FeatureExtractor> right_extractor_;
   std::future<FeatureSet> right_;
+  WorkerThread right_worker_;
 };
 
 class RgbdFrontend : public Frontend {
