@@ -4,9 +4,11 @@
 // estimator. Every estimator of `rsslam run` reads frames through this one
 // interface.
 //
-// Image sources load (or render) frame i + 1 on a second thread while frame
-// i goes through the frontend; loading is a pure function of i, so the
-// measurements do not depend on that overlap.
+// Image sources run one frame ahead of their caller: while the estimator
+// works on frame i, frame i + 1 goes through the frontend and frame i + 2 is
+// loaded (or rendered), each on its own thread. The frontend never reads the
+// estimator and takes its frames in order, so the measurements do not
+// depend on the overlap.
 #pragma once
 
 #include <Eigen/Core>
@@ -71,8 +73,6 @@ class FrameSource {
   // The next frame, 0, 1, ... up to info().frames - 1 (the frontend tracks
   // from one call to the next). Throws InputError for a bad image.
   virtual SourceFrame Next() = 0;
-  // The frontend, for its statistics; nullptr for feature-level sources.
-  virtual const Frontend* frontend() const { return nullptr; }
 
  protected:
   SourceInfo info_;
