@@ -205,12 +205,15 @@ class PersistentMap {
   // every key of r above it, for AVL trees of any heights: down the taller
   // tree's inner spine to a subtree of about the other's height, then
   // rebalanced on the way up (each level is off by at most 2).
-  static NodePtr Join(const NodePtr& l, Key key, const std::shared_ptr<const V>& value,
-                      const NodePtr& r) {
+  // l and r by value: the callers hand over subtrees they drop (a move
+  // saves an atomic increment and decrement a node).
+  static NodePtr Join(NodePtr l, Key key, const std::shared_ptr<const V>& value, NodePtr r) {
     const int hl = Height(l), hr = Height(r);
-    if (hl > hr + 1) return Balance(l->key, l->value, l->left, Join(l->right, key, value, r));
-    if (hr > hl + 1) return Balance(r->key, r->value, Join(l, key, value, r->left), r->right);
-    return Make(key, value, l, r);
+    if (hl > hr + 1)
+      return Balance(l->key, l->value, l->left, Join(l->right, key, value, std::move(r)));
+    if (hr > hl + 1)
+      return Balance(r->key, r->value, Join(std::move(l), key, value, r->left), r->right);
+    return Make(key, value, std::move(l), std::move(r));
   }
   // A balanced tree of a sorted batch's values (erasures skipped).
   static NodePtr Build(const Replacement* begin, const Replacement* end) {
@@ -226,12 +229,12 @@ class PersistentMap {
     return Make((*mid)->first, (*mid)->second, BuildRec(begin, mid), BuildRec(mid + 1, end));
   }
   // l and r joined without a middle key (every key of l below every key of r).
-  static NodePtr Join2(const NodePtr& l, const NodePtr& r) {
+  static NodePtr Join2(NodePtr l, NodePtr r) {
     if (!l) return r;
     if (!r) return l;
     NodePtr min;
     NodePtr rest = EraseMin(r, &min);
-    return Join(l, min->key, min->value, rest);
+    return Join(std::move(l), min->key, min->value, std::move(rest));
   }
   struct Counts {
     size_t inserted = 0, erased = 0;
@@ -250,11 +253,11 @@ class PersistentMap {
     NodePtr right = SetSortedRec(n->right, here ? mid + 1 : mid, end, counts);
     if (here && !mid->second) {
       ++counts->erased;
-      return Join2(left, right);
+      return Join2(std::move(left), std::move(right));
     }
     // Only absent keys erased below: nothing changed, share the subtree.
     if (!here && left == n->left && right == n->right) return n;
-    return Join(left, n->key, here ? mid->second : n->value, right);
+    return Join(std::move(left), n->key, here ? mid->second : n->value, std::move(right));
   }
   static void FindSortedRec(const Node* n, const Key* begin, const Key* end, const Key* base,
                             const V** found) {
