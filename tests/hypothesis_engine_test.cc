@@ -290,6 +290,59 @@ TEST(HypothesisEngine, PureRotationIsDetectedAndGivesRotationOnlyHypotheses) {
   EXPECT_EQ(result.best().covariance.rows(), 3);
 }
 
+// The image noise from the Sampson distances of the inliers: 1.4826 x their
+// median absolute value recovers the pixel sigma of the synthetic pair.
+TEST(HypothesisEngine, MeasureNoisePxRecoversThePixelSigma) {
+  for (const double sigma : {0.3, 1.0}) {
+    const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 400, 0.0, sigma, 31);
+    const FivePointEstimator five(&pair.f_1, &pair.f_2, 500.0);
+    RelativePose truth;
+    truth.R_1_2 = pair.T_1_2.rotation();
+    truth.t_1_2 = pair.T_1_2.translation().normalized();
+    std::vector<int> all(pair.f_1.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    EXPECT_NEAR(MeasureNoisePx(five, truth.Essential(), all), sigma, 0.1 * sigma) << sigma;
+    const std::vector<int> few(all.begin(), all.begin() + kMinNoiseInliers - 1);
+    EXPECT_EQ(MeasureNoisePx(five, truth.Essential(), few), 0.0) << "too few to measure";
+  }
+}
+
+// Slow sideways motion (3 cm among points 4-12 m away: a median parallax of
+// about 0.2 deg) with 0.3 px noise. Thresholds of 2.5 and 4.5 sigma at a
+// configured 1 px call it a rotation; measured on the pair, the noise is
+// 0.3 px and the motion is kept. A pure rotation at the same noise is still
+// found.
+TEST(HypothesisEngine, MeasuredNoiseTellsSlowMotionFromPureRotation) {
+  RelativePoseEngineOptions options;
+  options.ransac.threshold_px = 2.0;
+  options.ransac.sigma_px = 1.0;
+  options.min_parallax_sigmas = 2.5;
+  options.min_parallax_p90_sigmas = 4.5;
+  const SE3 sideways(ExpSO3(Eigen::Vector3d(0.01, -0.02, 0.005)), Eigen::Vector3d(0.03, 0, 0));
+  const auto slow = testing::MakeSyntheticPair(sideways, 300, 0.1, 0.3, 41);
+  options.measure_noise = false;
+  const auto configured = EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options);
+  ASSERT_TRUE(configured.report.success);
+  EXPECT_EQ(configured.report.degeneracy, RansacDegeneracy::kLowParallax)
+      << "the pair no longer tests the rule";
+  EXPECT_EQ(configured.report.noise_px, 1.0);
+
+  options.measure_noise = true;
+  const auto measured = EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options);
+  ASSERT_TRUE(measured.report.success);
+  EXPECT_EQ(measured.report.degeneracy, RansacDegeneracy::kNone)
+      << measured.report.degeneracy_reason;
+  EXPECT_NEAR(measured.report.noise_px, 0.3, 0.06);
+  EXPECT_LT(DirectionErrorDeg(measured.best().model.t_1_2, sideways.translation()), 10.0);
+
+  const SE3 rotation(ExpSO3(Eigen::Vector3d(0.01, 0.05, -0.02)), Eigen::Vector3d::Zero());
+  const auto turn = testing::MakeSyntheticPair(rotation, 300, 0.1, 0.3, 42);
+  const auto still = EstimateRelativePose(turn.f_1, turn.f_2, 500.0, options);
+  ASSERT_TRUE(still.report.success);
+  EXPECT_EQ(still.report.degeneracy, RansacDegeneracy::kLowParallax);
+  EXPECT_NEAR(still.report.noise_px, 0.3, 0.06);
+}
+
 // The no-parallax rule's statistic: bearings 0.1 to 1.0 deg apart, every
 // 0.1 deg; the quantile is the element at floor(q n), clamped to the set.
 TEST(HypothesisEngine, ParallaxQuantileOfKnownAngles) {
@@ -314,9 +367,14 @@ TEST(HypothesisEngine, ParallaxQuantileOfKnownAngles) {
   RelativePoseEngineOptions o;
   o.min_parallax_deg = 0.65;
   o.min_parallax_p90_deg = 1.05;
-  EXPECT_TRUE(NoParallax(q, o));
+  EXPECT_TRUE(NoParallax(q, NoParallaxThresholds(o, 1.0, 500.0)));
   o.min_parallax_p90_deg = 0.95;  // a low median alone is not enough
-  EXPECT_FALSE(NoParallax(q, o));
+  EXPECT_FALSE(NoParallax(q, NoParallaxThresholds(o, 1.0, 500.0)));
+  // Thresholds in noise sigmas: 10 sigma of 1 px at f = 500 is 1.146 deg.
+  o.min_parallax_p90_sigmas = 10;
+  EXPECT_NEAR(NoParallaxThresholds(o, 1.0, 500.0).p90_deg, 1.1459, 1e-4);
+  EXPECT_NEAR(NoParallaxThresholds(o, 0.5, 500.0).p90_deg, 0.95, 1e-12) << "the floor";
+  EXPECT_TRUE(NoParallax(q, NoParallaxThresholds(o, 1.0, 500.0)));
   // The rotation is compensated: R_1_2 = the rotation of pair 4 leaves it 0.
   const Eigen::Matrix3d R4 = ExpSO3(Eigen::Vector3d(0.4 * M_PI / 180.0, 0, 0)).transpose();
   EXPECT_NEAR(ParallaxQuantileDeg(f1, f2, R4, {3}), 0.0, 1e-6);

@@ -156,11 +156,13 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
               << " labelled pure_rotation\n";
     return n;
   };
-  EXPECT_EQ(pure_rotation_frames("", "p90"), 0);
-  EXPECT_GE(pure_rotation_frames(", proposals: {ransac: {pure_rotation_p90_sigmas: 1.0e9}}",
-                                 "median_only"),
-            3)
+  // At the configured 1 px (the noise measured on each pair, about 0.4 px,
+  // lowers both thresholds and would hide what the 90th percentile does).
+  const std::string fixed = ", proposals: {ransac: {mono: {measure_noise: false";
+  EXPECT_EQ(pure_rotation_frames(fixed + "}}}", "p90"), 0);
+  EXPECT_GE(pure_rotation_frames(fixed + ", min_parallax_p90_sigmas: 1.0e9}}}", "median_only"), 3)
       << "the frames no longer test the rule";
+  EXPECT_EQ(pure_rotation_frames("", "defaults"), 0);
 }
 
 TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {

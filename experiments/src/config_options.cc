@@ -151,6 +151,12 @@ void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o) {
   b.Field("min_parallax_deg", &o->min_parallax_deg,
           "deg; median below this and 90th percentile below min_parallax_p90_deg: rotation-only");
   b.Field("min_parallax_p90_deg", &o->min_parallax_p90_deg, "deg; see min_parallax_deg");
+  b.Field("min_parallax_sigmas", &o->min_parallax_sigmas,
+          "raises min_parallax_deg to this many noise sigmas (angle sigma / f)");
+  b.Field("min_parallax_p90_sigmas", &o->min_parallax_p90_sigmas,
+          "raises min_parallax_p90_deg to this many noise sigmas");
+  b.Field("measure_noise", &o->measure_noise,
+          "sigma from the pair's essential-matrix inliers (robust Sampson spread), not ransac.sigma_px");
   b.Field("rotation_support_ratio", &o->rotation_support_ratio);
   b.CheckValid(o);
 }
@@ -177,10 +183,6 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
   b.Section("fallback", &o->fallback, BindConstantVelocityOptions,
             "motion model when RANSAC has no model");
   b.Field("degenerate_inflation", &o->degenerate_inflation);
-  b.Field("min_parallax_sigmas", &o->min_parallax_sigmas,
-          "raises the engine's min_parallax_deg to this many pixel sigmas");
-  b.Field("pure_rotation_p90_sigmas", &o->pure_rotation_p90_sigmas,
-          "raises the engine's min_parallax_p90_deg to this many pixel sigmas");
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);

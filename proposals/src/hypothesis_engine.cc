@@ -9,9 +9,12 @@ namespace rsslam {
 bool RelativePoseEngineOptions::IsValid(std::string* error) const {
   if (!ransac.IsValid(error)) return false;
   if (!(min_parallax_deg >= 0) || !(min_parallax_p90_deg >= 0) ||
+      !(min_parallax_sigmas >= 0) || !(min_parallax_p90_sigmas >= 0) ||
       !(rotation_support_ratio > 0 && rotation_support_ratio <= 1)) {
     if (error)
-      *error = "min_parallax_deg and min_parallax_p90_deg must be >= 0, rotation_support_ratio in (0, 1]";
+      *error =
+          "min_parallax_deg, min_parallax_p90_deg, min_parallax_sigmas and min_parallax_p90_sigmas "
+          "must be >= 0, rotation_support_ratio in (0, 1]";
     return false;
   }
   return true;
@@ -59,9 +62,32 @@ ParallaxQuantiles MeasureParallax(const std::vector<Eigen::Vector3d>& f1,
   return q;
 }
 
-bool NoParallax(const ParallaxQuantiles& parallax, const RelativePoseEngineOptions& options) {
-  return parallax.median_deg < options.min_parallax_deg &&
-         parallax.p90_deg < options.min_parallax_p90_deg;
+ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options, double sigma_px,
+                                       double focal_px) {
+  const double sigma_deg = sigma_px / focal_px * 180.0 / M_PI;
+  ParallaxQuantiles t;
+  t.median_deg = std::max(options.min_parallax_deg, options.min_parallax_sigmas * sigma_deg);
+  t.p90_deg = std::max(options.min_parallax_p90_deg, options.min_parallax_p90_sigmas * sigma_deg);
+  return t;
+}
+
+double DegeneracyThresholdPx(const RelativePoseEngineOptions& options, double noise_px) {
+  const double scale = options.ransac.sigma_px > 0 ? noise_px / options.ransac.sigma_px : 1.0;
+  return options.ransac.threshold_px * std::clamp(scale, 0.0, 1.0);
+}
+
+bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds) {
+  return parallax.median_deg < thresholds.median_deg && parallax.p90_deg < thresholds.p90_deg;
+}
+
+double MeasureNoisePx(const FivePointEstimator& estimator, const Eigen::Matrix3d& E,
+                      const std::vector<int>& inliers) {
+  if (static_cast<int>(inliers.size()) < kMinNoiseInliers) return 0.0;
+  std::vector<double> d;
+  d.reserve(inliers.size());
+  for (int i : inliers) d.push_back(std::abs(estimator.SampsonResidual(E, i)));
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return 1.4826 * d[d.size() / 2];
 }
 
 RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3d>& f1,
@@ -71,12 +97,19 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   const auto t0 = std::chrono::steady_clock::now();
   const FivePointEstimator five(&f1, &f2, focal_px, options.solver, options.check_cheirality);
   RansacResult<RelativePose> result = RunRansac(five, options.ransac);
+  result.report.noise_px = options.ransac.sigma_px;
   if (!result.report.success) return result;
+  if (options.measure_noise) {
+    const double measured =
+        MeasureNoisePx(five, result.best().model.Essential(), result.best().inliers);
+    if (measured > 0) result.report.noise_px = measured;
+  }
   // Degenerate motion: sample rotations instead of garbage essential matrices.
   // Only a rotation with rotation_support_ratio of the inliers matters, so the
   // iterations are bounded by the formula at that inlier ratio.
   const RotationOnlyEstimator rotation(&f1, &f2, focal_px);
   RansacOptions rotation_options = options.ransac;
+  rotation_options.threshold_px = DegeneracyThresholdPx(options, result.report.noise_px);
   rotation_options.min_translation_diff = 1.0;  // rotation-only models have no translation
   const double needed_ratio = options.rotation_support_ratio * result.report.inlier_ratio;
   rotation_options.max_iterations =
@@ -88,18 +121,23 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   if (!rot.report.success) return result;
   const ParallaxQuantiles parallax =
       MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
+  const ParallaxQuantiles thresholds =
+      NoParallaxThresholds(options, result.report.noise_px, focal_px);
   const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
-  if (!NoParallax(parallax, options) && support < options.rotation_support_ratio) return result;
+  if (!NoParallax(parallax, thresholds) && support < options.rotation_support_ratio) return result;
   RansacResult<RelativePose> out;
   out.report = rot.report;
+  out.report.noise_px = result.report.noise_px;
   out.report.iterations += result.report.iterations;
   out.report.second_iterations += result.report.second_iterations;
   out.report.models_evaluated += result.report.models_evaluated;
   out.report.degeneracy = RansacDegeneracy::kLowParallax;
   out.report.degeneracy_reason = "median parallax " + std::to_string(parallax.median_deg) +
                                  " deg (90th percentile " + std::to_string(parallax.p90_deg) +
-                                 "), a rotation keeps " +
-                                 std::to_string(support) +
+                                 ", thresholds " + std::to_string(thresholds.median_deg) + " and " +
+                                 std::to_string(thresholds.p90_deg) + " at noise " +
+                                 std::to_string(result.report.noise_px) +
+                                 " px), a rotation keeps " + std::to_string(support) +
                                  " of the essential matrix's inliers";
   for (const auto& h : rot.hypotheses) {
     Hypothesis<RelativePose> r;

@@ -15,6 +15,10 @@ RansacProposalOptions::RansacProposalOptions() {
   // P3P reprojection 2 dof (sqrt(6.0)).
   mono.ransac.threshold_px = 2.0;
   mono.ransac.max_iterations = 1000;
+  // No parallax in units of the noise measured on each frame pair.
+  mono.min_parallax_sigmas = 2.5;
+  mono.min_parallax_p90_sigmas = 4.5;
+  mono.measure_noise = true;
   stereo.threshold_px = 2.8;
   // 99% confidence at 17% inliers (half the features wrong in each of two
   // frames) takes 940 iterations; 500 missed about one frame in 12.
@@ -37,9 +41,6 @@ bool RansacProposalOptions::IsValid(std::string* error) const {
     return fail("ransac proposal: min_sigma_translation and min_sigma_rotation must be positive");
   if (min_correspondences < 3) return fail("ransac proposal: min_correspondences must be at least 3");
   if (!(degenerate_inflation >= 1)) return fail("ransac proposal: degenerate_inflation must be >= 1");
-  if (!(min_parallax_sigmas >= 0)) return fail("ransac proposal: min_parallax_sigmas must be >= 0");
-  if (!(pure_rotation_p90_sigmas >= 0))
-    return fail("ransac proposal: pure_rotation_p90_sigmas must be >= 0");
   if (!(standstill_rotation_deg >= 0) || !(standstill_sigma_translation > 0))
     return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
   if (!(p3p_max_relative_depth_sigma > 0))
@@ -156,10 +157,6 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   if (context.frame->pixel_sigma > 0) engine.ransac.sigma_px = context.frame->pixel_sigma;
   const double focal = context.sensor->camera.fx;
   const double sigma_rad = engine.ransac.sigma_px / focal;
-  const double sigma_deg = sigma_rad * 180.0 / M_PI;
-  engine.min_parallax_deg = std::max(engine.min_parallax_deg, options_.min_parallax_sigmas * sigma_deg);
-  engine.min_parallax_p90_deg =
-      std::max(engine.min_parallax_p90_deg, options_.pure_rotation_p90_sigmas * sigma_deg);
   scale_options_ = options_.scale;
   scale_options_.sigma_angle = sigma_rad;
   result_ = EstimateRelativePose(f1, f2, focal, engine);
@@ -175,17 +172,19 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     // which under a pure rotation is itself fitted to noise; measure it
     // again with a rotation-only model (threshold scaled from 1 to 2 dof,
     // sqrt(5.99 / 3.84)) over the essential matrix's inliers, at the median
-    // and at the 90th percentile.
+    // and at the 90th percentile, against the engine's thresholds.
     const RotationOnlyEstimator rotation(&f1, &f2, focal);
     RansacOptions ro = engine.ransac;
-    ro.threshold_px *= std::sqrt(5.99 / 3.84);
+    ro.threshold_px = DegeneracyThresholdPx(engine, result_.report.noise_px) * std::sqrt(5.99 / 3.84);
     ro.min_translation_diff = 1.0;
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
     if (rot.report.success && !rot.hypotheses.empty() &&
-        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), engine)) {
+        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers),
+                   NoParallaxThresholds(engine, result_.report.noise_px, focal))) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
+      degenerate.report.noise_px = result_.report.noise_px;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
       degenerate.report.degeneracy_reason =
           "rotation-only parallax: median below " + std::to_string(engine.min_parallax_deg) +

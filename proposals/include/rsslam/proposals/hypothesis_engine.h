@@ -29,6 +29,20 @@ struct RelativePoseEngineOptions {
   // 90th percentile; under noise alone (Rayleigh) the 90th percentile is
   // kParallaxP90OverMedian times the median.
   double min_parallax_p90_deg = 0.18;
+  // The two thresholds rise to these multiples of the image noise, taken as
+  // the angle sigma / f (0: off). Noise alone gives a median parallax of
+  // about 1.7 sigma and a 90th percentile of about 3. Forward motion has a
+  // low median (far points, points near the focus of expansion) but a high
+  // 90th percentile: KITTI 06 frames 20-25 at 1.2 m a frame have a median of
+  // 2 sigma and a 90th percentile of 10 to 30.
+  double min_parallax_sigmas = 0;
+  double min_parallax_p90_sigmas = 0;
+  // sigma measured on the pair: 1.4826 x the median |Sampson distance| (px)
+  // of the essential matrix's inliers (at least kMinNoiseInliers of them),
+  // instead of ransac.sigma_px. A configured sigma above the images' own
+  // (1 px against about 0.4 on KITTI and the rendered street) raises the
+  // thresholds until slow forward motion reads as a pure rotation.
+  bool measure_noise = false;
   // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
   // least this fraction of the essential matrix's inliers, the motion is
   // treated as rotation only (the extra translation explains nothing).
@@ -38,7 +52,8 @@ struct RelativePoseEngineOptions {
 
 // Hypotheses best first. With report.degeneracy == kLowParallax they are
 // rotation-only (t_1_2 = 0, 3x3 covariance over dphi); otherwise 5x5 over
-// [dt (TangentBasisS2(t_1_2)); dphi].
+// [dt (TangentBasisS2(t_1_2)); dphi]. report.noise_px: the sigma the
+// no-parallax thresholds used (measured or ransac.sigma_px).
 RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3d>& bearings_1,
                                                 const std::vector<Eigen::Vector3d>& bearings_2,
                                                 double focal_px,
@@ -59,8 +74,25 @@ struct ParallaxQuantiles {
 ParallaxQuantiles MeasureParallax(const std::vector<Eigen::Vector3d>& bearings_1,
                                   const std::vector<Eigen::Vector3d>& bearings_2,
                                   const Eigen::Matrix3d& R_1_2, const std::vector<int>& indices);
-// Standstill or pure rotation: the median below options.min_parallax_deg and
-// the 90th percentile below options.min_parallax_p90_deg.
-bool NoParallax(const ParallaxQuantiles& parallax, const RelativePoseEngineOptions& options);
+// The thresholds of the no-parallax rule for image noise sigma_px: the
+// options' degrees, raised to their multiples of sigma_px / focal_px.
+ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options, double sigma_px,
+                                       double focal_px);
+// The inlier threshold (px) of the rotation-only fits that test for
+// degeneracy: ransac.threshold_px, lowered in proportion when the measured
+// noise is below ransac.sigma_px (at 2 px for a 0.3 px noise a rotation
+// keeps nearly every inlier of a slow sideways motion).
+double DegeneracyThresholdPx(const RelativePoseEngineOptions& options, double noise_px);
+// Standstill or pure rotation: the median and the 90th percentile below
+// their thresholds.
+bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds);
+
+// The fewest essential-matrix inliers that measure the noise.
+inline constexpr int kMinNoiseInliers = 20;
+// 1.4826 x the median |Sampson distance| (px) of `inliers` under E: the
+// image noise sigma (the Sampson distance of a pair with noise sigma on
+// each coordinate has std sigma); 0 with fewer than kMinNoiseInliers.
+double MeasureNoisePx(const FivePointEstimator& estimator, const Eigen::Matrix3d& E,
+                      const std::vector<int>& inliers);
 
 }  // namespace rsslam

@@ -121,6 +121,8 @@ struct RansacReport {
   double inlier_ratio = 0.0;
   int hypotheses_kept = 0;
   double time_ms = 0.0;
+  // EstimateRelativePose: the image noise its no-parallax thresholds used, px.
+  double noise_px = 0.0;
 };
 
 template <class Model>

@@ -48,17 +48,9 @@ struct RansacProposalOptions {
   int min_correspondences = 8;
   ConstantVelocityOptions fallback;  // too few matches / no model
   double degenerate_inflation = 4.0;  // std multiplier of the fallback
-  // No parallax: the engine's min_parallax_deg is raised to this many
-  // pixel sigmas (at the focal length), since image noise alone gives a
-  // median parallax of about 1.7 sigma.
-  double min_parallax_sigmas = 2.5;
-  // ... and its min_parallax_p90_deg to this many (noise alone gives a 90th
-  // percentile of about 3 sigma); the proposal's own check, with a
-  // rotation-only model, uses both thresholds too. Forward motion
-  // has a low median (points near the focus of expansion, far points) but
-  // a high 90th percentile: KITTI 06 frames 20-25 at 1.2 m a frame have a
-  // median of 2 sigma and a 90th percentile of 10 to 30.
-  double pure_rotation_p90_sigmas = 4.5;
+  // No parallax: mono's thresholds (2.5 and 4.5 noise sigmas, the noise
+  // measured on each pair by default); the proposal's own check, with a
+  // rotation-only model, uses the same thresholds.
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
   // p3p_map: a landmark counts with a relative depth std below this.
