@@ -1,0 +1,121 @@
+// `rsslam bench pipeline`: frames per second of `rsslam run`, end to end
+// (images read or rendered, frontend, FastSLAM, outputs), for issue 10's
+// targets of 30 fps: rs_stereo_3pt with 100 particles on KITTI 01 and 06
+// (1241x376), and rs_mono_5pt with 100 particles at 640x480 (the demo's
+// rendered street). FastSLAM on 2 threads; the frontend runs one frame ahead
+// of it (frame_source.h). Repetitions are interleaved and the median is
+// reported, since a shared machine's speed drifts over minutes.
+// Data: $RSSLAM_SHARED_DATA, else ../shared/data; the street's world file
+// from experiments/worlds/ (run from the repository root, like the README).
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include "command.h"
+#include "rsslam/core/errors.h"
+#include "rsslam/experiments/config.h"
+#include "rsslam/experiments/runner.h"
+
+namespace rsslam::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Case {
+  std::string name;
+  std::string config;  // YAML
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double Metric(const Json& metrics, const std::string& path) {
+  const Json* j = metrics.FindPath(path);
+  return j && j->is_number() ? j->AsNumber() : -1;
+}
+
+std::vector<Case> Cases() {
+  const fs::path kitti = BenchSharedData("kitti_odometry/") / "kitti_odometry";
+  const fs::path world = "experiments/worlds/street_erratic.yaml";
+  if (!fs::is_regular_file(world))
+    throw InputError(world.string(), 0, "world file not found (run from the repository root)");
+  const std::string fastslam =
+      "estimator: {kind: fastslam, proposal: PROPOSAL,"
+      " fastslam: {num_particles: 100, num_threads: 2}}\n"
+      "output: {progress: false, map_ply: false}\n";
+  auto with = [&](std::string text, const std::string& proposal) {
+    std::string tail = fastslam;
+    tail.replace(tail.find("PROPOSAL"), 8, proposal);
+    return text + tail;
+  };
+  std::vector<Case> cases;
+  // kitti_base.yaml's dataset, without the calibration pass (it runs before
+  // the run's clock starts, but would double the benchmark's time).
+  for (const std::string seq : {"01", "06"})
+    cases.push_back({"kitti_" + seq + " stereo rs_stereo_3pt",
+                     with("dataset: {kind: kitti, path: " + kitti.string() + ", sequence: \"" +
+                              seq + "\", sensor: stereo}\n",
+                          "rs_stereo_3pt")});
+  // demo_street_mono.yaml at 100 particles: 640x480, 500 ORB features.
+  cases.push_back({"street_640x480 mono rs_mono_5pt",
+                   with("dataset: {kind: sim, path: " + world.string() + ", sensor: mono}\n"
+                        "frontend: {features: {num_features: 500}}\nseeds: {filter: 1}\n",
+                        "rs_mono_5pt")});
+  return cases;
+}
+
+std::vector<std::string> Run(bool quick) {
+  const std::vector<Case> cases = Cases();
+  const int reps = quick ? 1 : 3;
+  const fs::path tmp = fs::temp_directory_path() / ("rsslam_bench_pipeline_" + std::to_string(getpid()));
+  std::printf("pipeline: rsslam run end to end, 100 particles, FastSLAM on 2 threads, %d "
+              "interleaved run(s) a case, medians\n", reps);
+  std::vector<std::vector<double>> fps(cases.size()), ms(cases.size());
+  std::vector<size_t> frames(cases.size(), 0);
+  for (int rep = 0; rep < reps; ++rep) {
+    for (size_t c = 0; c < cases.size(); ++c) {
+      RunOptions options;
+      options.out_dir = (tmp / ("case" + std::to_string(c) + "_" + std::to_string(rep))).string();
+      options.handle_signals = false;
+      const RunResult r =
+          RunExperiment(ParseExperimentConfig(cases[c].config, cases[c].name), options);
+      if (r.status != RunStatus::kFinished)
+        throw std::runtime_error("bench pipeline: " + cases[c].name + " did not finish");
+      fps[c].push_back(Metric(r.metrics, "fps"));
+      ms[c].push_back(Metric(r.metrics, "ms_per_frame.median"));
+      frames[c] = r.frames;
+    }
+  }
+  std::error_code ignored;
+  fs::remove_all(tmp, ignored);
+  std::printf("%-34s %7s %9s %10s %11s %s\n", "case", "frames", "fps", "ms/frame", "fps range",
+              "target 30 fps");
+  std::vector<std::string> rows;
+  for (size_t c = 0; c < cases.size(); ++c) {
+    const auto [lo, hi] = std::minmax_element(fps[c].begin(), fps[c].end());
+    const double f = Median(fps[c]);
+    std::printf("%-34s %7zu %9.1f %10.1f %5.1f-%-5.1f %s\n", cases[c].name.c_str(), frames[c], f,
+                Median(ms[c]), *lo, *hi, f >= 30 ? "met" : "not met");
+    std::ostringstream json;
+    json << "{\"case\": \"" << cases[c].name << "\", \"frames\": " << frames[c]
+         << ", \"runs\": " << reps << ", \"fps_median\": " << f << ", \"fps_min\": " << *lo
+         << ", \"fps_max\": " << *hi << ", \"ms_per_frame_median\": " << Median(ms[c]) << "}";
+    rows.push_back(json.str());
+  }
+  return rows;
+}
+
+const bool kRegistered = RegisterBenchmark(
+    {"pipeline", "rsslam run end to end: fps of rs_stereo_3pt (KITTI) and rs_mono_5pt (640x480)",
+     Run});
+
+}  // namespace
+}  // namespace rsslam::app
