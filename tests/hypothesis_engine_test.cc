@@ -311,11 +311,14 @@ TEST(HypothesisEngine, MeasureNoisePxRecoversThePixelSigma) {
 // about 0.2 deg) with 0.3 px noise. Thresholds of 2.5 and 4.5 sigma at a
 // configured 1 px call it a rotation; measured on the pair, the noise is
 // 0.3 px and the motion is kept. A pure rotation at the same noise is still
-// found.
+// found, by the parallax and by the support of a rotation alone. The
+// thresholds in degrees are 0, so only the ones in sigmas act.
 TEST(HypothesisEngine, MeasuredNoiseTellsSlowMotionFromPureRotation) {
   RelativePoseEngineOptions options;
   options.ransac.threshold_px = 2.0;
   options.ransac.sigma_px = 1.0;
+  options.min_parallax_deg = 0;
+  options.min_parallax_p90_deg = 0;
   options.min_parallax_sigmas = 2.5;
   options.min_parallax_p90_sigmas = 4.5;
   const SE3 sideways(ExpSO3(Eigen::Vector3d(0.01, -0.02, 0.005)), Eigen::Vector3d(0.03, 0, 0));
@@ -341,6 +344,21 @@ TEST(HypothesisEngine, MeasuredNoiseTellsSlowMotionFromPureRotation) {
   ASSERT_TRUE(still.report.success);
   EXPECT_EQ(still.report.degeneracy, RansacDegeneracy::kLowParallax);
   EXPECT_NEAR(still.report.noise_px, 0.3, 0.06);
+  EXPECT_LT(RotationErrorDeg(still.best().model.R_1_2, rotation.rotation()), 0.1);
+
+  // The support rule alone (no parallax thresholds): counted at the measured
+  // noise, a rotation keeps about every inlier of the rotation, few of the
+  // sideways motion's.
+  options.min_parallax_sigmas = 0;
+  options.min_parallax_p90_sigmas = 0;
+  for (uint64_t seed : {42, 43, 44, 45, 46}) {
+    const auto turn_k = testing::MakeSyntheticPair(rotation, 300, 0.1, 0.3, seed);
+    EXPECT_EQ(EstimateRelativePose(turn_k.f_1, turn_k.f_2, 500.0, options).report.degeneracy,
+              RansacDegeneracy::kLowParallax)
+        << "seed " << seed;
+  }
+  EXPECT_EQ(EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options).report.degeneracy,
+            RansacDegeneracy::kNone);
 }
 
 // The no-parallax rule's statistic: bearings 0.1 to 1.0 deg apart, every

@@ -102,7 +102,15 @@ class ImageSource : public FrameSource {
   }
   SourceFrame Next() override {
     if (next_ >= info_.frames) throw std::out_of_range("FrameSource::Next: past the last frame");
-    SourceFrame out = pending_.valid() ? pending_.get() : Produce(next_);
+    // After an error the frontend and the prefetch are a frame apart.
+    if (failed_) throw std::logic_error("FrameSource::Next: called again after an error");
+    SourceFrame out;
+    try {
+      out = pending_.valid() ? pending_.get() : Produce(next_);
+    } catch (...) {
+      failed_ = true;
+      throw;
+    }
     ++next_;
     if (next_ < info_.frames)
       pending_ = worker_.Submit([this, i = next_] { return Produce(i); });
@@ -132,6 +140,7 @@ class ImageSource : public FrameSource {
   std::unique_ptr<Frontend> frontend_;
   Prefetcher images_;
   size_t next_ = 0;
+  bool failed_ = false;
   std::future<SourceFrame> pending_;  // frame next_, under way
   WorkerThread worker_;  // last: its destructor finishes the pending frame first
 };

@@ -55,7 +55,8 @@ class StereoFrontend : public Frontend {
   StereoFrontend(const FrontendOptions& o, const DatasetCalibration& c)
       : Frontend(o, c),
         matcher_(Adjusted(o), *c.stereo),
-        right_extractor_(o.parallel_right_image ? FeatureExtractor::Create(o.features) : nullptr) {}
+        right_extractor_(o.parallel_right_image ? FeatureExtractor::Create(o.features) : nullptr),
+        right_worker_(right_extractor_ ? std::make_unique<WorkerThread>() : nullptr) {}
 
  protected:
   void CheckFrame(const Frame& frame) const override {
@@ -85,7 +86,7 @@ class StereoFrontend : public Frontend {
     // The image by value: cv::Mat shares the pixels and keeps them alive.
     const cv::Mat image = frame.right;
     FeatureExtractor* extractor = right_extractor_.get();
-    right_ = right_worker_.Submit([extractor, image] { return extractor->Extract(image); });
+    right_ = right_worker_->Submit([extractor, image] { return extractor->Extract(image); });
   }
 
  private:
@@ -100,7 +101,7 @@ class StereoFrontend : public Frontend {
   // before the worker, whose destructor finishes a running extraction.
   std::unique_ptr<FeatureExtractor> right_extractor_;
   std::future<FeatureSet> right_;
-  WorkerThread right_worker_;
+  std::unique_ptr<WorkerThread> right_worker_;
 };
 
 class RgbdFrontend : public Frontend {

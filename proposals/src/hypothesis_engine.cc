@@ -34,6 +34,14 @@ std::vector<double> ParallaxAnglesDeg(const std::vector<Eigen::Vector3d>& f1,
   return angles;
 }
 
+template <class Estimator, class Model>
+int CountBelow(const Estimator& estimator, const Model& model, double threshold_px) {
+  std::vector<double> e;
+  const double t2 = threshold_px * threshold_px;
+  estimator.SquaredErrors(model, t2, &e);
+  return static_cast<int>(std::count_if(e.begin(), e.end(), [t2](double x) { return x < t2; }));
+}
+
 // The element at floor(q n) (clamped to the set); reorders `angles`.
 double Quantile(std::vector<double>* angles, double quantile) {
   if (angles->empty()) return 0.0;
@@ -71,11 +79,6 @@ ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options,
   return t;
 }
 
-double DegeneracyThresholdPx(const RelativePoseEngineOptions& options, double noise_px) {
-  const double scale = options.ransac.sigma_px > 0 ? noise_px / options.ransac.sigma_px : 1.0;
-  return options.ransac.threshold_px * std::clamp(scale, 0.0, 1.0);
-}
-
 bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds) {
   return parallax.median_deg < thresholds.median_deg && parallax.p90_deg < thresholds.p90_deg;
 }
@@ -109,7 +112,6 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   // iterations are bounded by the formula at that inlier ratio.
   const RotationOnlyEstimator rotation(&f1, &f2, focal_px);
   RansacOptions rotation_options = options.ransac;
-  rotation_options.threshold_px = DegeneracyThresholdPx(options, result.report.noise_px);
   rotation_options.min_translation_diff = 1.0;  // rotation-only models have no translation
   const double needed_ratio = options.rotation_support_ratio * result.report.inlier_ratio;
   rotation_options.max_iterations =
@@ -123,7 +125,18 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
       MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
   const ParallaxQuantiles thresholds =
       NoParallaxThresholds(options, result.report.noise_px, focal_px);
-  const double support = double(rot.report.num_inliers) / std::max(1, result.report.num_inliers);
+  // Support at the measured noise (measure_noise): the same 95% quantile of
+  // each model's residuals, so a true rotation keeps about all; otherwise at
+  // the RANSAC's own inlier counts.
+  int rotation_count = rot.report.num_inliers, essential_count = result.report.num_inliers;
+  if (options.measure_noise && options.ransac.sigma_px > 0) {
+    const double scale = std::clamp(result.report.noise_px / options.ransac.sigma_px, 0.2, 1.0);
+    const double t1 = options.ransac.threshold_px * scale;
+    essential_count = CountBelow(five, result.best().model, t1);
+    rotation_count =
+        CountBelow(rotation, rot.best().model, t1 * std::sqrt(5.99 / 3.84) * std::sqrt(2.0));
+  }
+  const double support = double(rotation_count) / std::max(1, essential_count);
   if (!NoParallax(parallax, thresholds) && support < options.rotation_support_ratio) return result;
   RansacResult<RelativePose> out;
   out.report = rot.report;

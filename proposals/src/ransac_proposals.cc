@@ -175,20 +175,21 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     // and at the 90th percentile, against the engine's thresholds.
     const RotationOnlyEstimator rotation(&f1, &f2, focal);
     RansacOptions ro = engine.ransac;
-    ro.threshold_px = DegeneracyThresholdPx(engine, result_.report.noise_px) * std::sqrt(5.99 / 3.84);
+    ro.threshold_px *= std::sqrt(5.99 / 3.84);
     ro.min_translation_diff = 1.0;
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
+    const ParallaxQuantiles thresholds = NoParallaxThresholds(engine, result_.report.noise_px, focal);
     if (rot.report.success && !rot.hypotheses.empty() &&
-        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers),
-                   NoParallaxThresholds(engine, result_.report.noise_px, focal))) {
+        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), thresholds)) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.noise_px = result_.report.noise_px;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
       degenerate.report.degeneracy_reason =
-          "rotation-only parallax: median below " + std::to_string(engine.min_parallax_deg) +
-          " deg, 90th percentile below " + std::to_string(engine.min_parallax_p90_deg) + " deg";
+          "rotation-only parallax: median below " + std::to_string(thresholds.median_deg) +
+          " deg, 90th percentile below " + std::to_string(thresholds.p90_deg) + " deg (noise " +
+          std::to_string(result_.report.noise_px) + " px)";
       for (const auto& h : rot.hypotheses) {
         Hypothesis<RelativePose> r;
         r.model.R_1_2 = h.model;

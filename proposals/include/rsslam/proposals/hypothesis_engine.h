@@ -41,7 +41,13 @@ struct RelativePoseEngineOptions {
   // of the essential matrix's inliers (at least kMinNoiseInliers of them),
   // instead of ransac.sigma_px. A configured sigma above the images' own
   // (1 px against about 0.4 on KITTI and the rendered street) raises the
-  // thresholds until slow forward motion reads as a pure rotation.
+  // thresholds until slow forward motion reads as a pure rotation. With it,
+  // rotation_support_ratio compares counts at the measured noise too: the
+  // essential matrix's residuals below ransac.threshold_px x noise /
+  // sigma_px, the rotation's below that x sqrt(5.99 / 3.84) x sqrt(2) (a
+  // 2-D transfer error, both images noisy), the same 95% quantile of each.
+  // At 2 px a rotation keeps nearly every inlier of a slow sideways motion
+  // with 0.3 px noise.
   bool measure_noise = false;
   // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
   // least this fraction of the essential matrix's inliers, the motion is
@@ -78,11 +84,6 @@ ParallaxQuantiles MeasureParallax(const std::vector<Eigen::Vector3d>& bearings_1
 // options' degrees, raised to their multiples of sigma_px / focal_px.
 ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options, double sigma_px,
                                        double focal_px);
-// The inlier threshold (px) of the rotation-only fits that test for
-// degeneracy: ransac.threshold_px, lowered in proportion when the measured
-// noise is below ransac.sigma_px (at 2 px for a 0.3 px noise a rotation
-// keeps nearly every inlier of a slow sideways motion).
-double DegeneracyThresholdPx(const RelativePoseEngineOptions& options, double noise_px);
 // Standstill or pure rotation: the median and the 90th percentile below
 // their thresholds.
 bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds);
