@@ -88,8 +88,11 @@ ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options,
 // their thresholds.
 bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds);
 
-// The fewest essential-matrix inliers that measure the noise.
-inline constexpr int kMinNoiseInliers = 20;
+// The fewest essential-matrix inliers that measure the noise. A small
+// consensus set fits its own noise: on the feature-level simulator (1 px,
+// 25-49 inliers a pair at 50% outliers) the measure is 0.75 px. KITTI and
+// the rendered street have 168-460.
+inline constexpr int kMinNoiseInliers = 100;
 // 1.4826 x the median |Sampson distance| (px) of `inliers` under E: the
 // image noise sigma (the Sampson distance of a pair with noise sigma on
 // each coordinate has std sigma); 0 with fewer than kMinNoiseInliers.
