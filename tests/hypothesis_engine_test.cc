@@ -346,19 +346,17 @@ TEST(HypothesisEngine, MeasuredNoiseTellsSlowMotionFromPureRotation) {
   EXPECT_NEAR(still.report.noise_px, 0.3, 0.06);
   EXPECT_LT(RotationErrorDeg(still.best().model.R_1_2, rotation.rotation()), 0.1);
 
-  // The support rule alone (no parallax thresholds): counted at the measured
-  // noise, a rotation keeps about every inlier of the rotation, few of the
-  // sideways motion's.
+  // The support rule alone (no parallax thresholds) at the measured noise: at
+  // 2 px a rotation would keep 0.99 of the slow motion's inliers (over the
+  // 0.95 of rotation_support_ratio), at the scaled threshold far fewer.
   options.min_parallax_sigmas = 0;
   options.min_parallax_p90_sigmas = 0;
-  for (uint64_t seed : {42, 43, 44, 45, 46}) {
-    const auto turn_k = testing::MakeSyntheticPair(rotation, 300, 0.1, 0.3, seed);
-    EXPECT_EQ(EstimateRelativePose(turn_k.f_1, turn_k.f_2, 500.0, options).report.degeneracy,
-              RansacDegeneracy::kLowParallax)
-        << "seed " << seed;
-  }
   EXPECT_EQ(EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options).report.degeneracy,
             RansacDegeneracy::kNone);
+  options.measure_noise = false;
+  EXPECT_EQ(EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options).report.degeneracy,
+            RansacDegeneracy::kLowParallax)
+      << "the support rule at 2 px no longer calls the slow motion a rotation";
 }
 
 // The no-parallax rule's statistic: bearings 0.1 to 1.0 deg apart, every

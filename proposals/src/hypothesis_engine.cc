@@ -125,16 +125,15 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
       MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
   const ParallaxQuantiles thresholds =
       NoParallaxThresholds(options, result.report.noise_px, focal_px);
-  // Support at the measured noise (measure_noise): the same 95% quantile of
-  // each model's residuals, so a true rotation keeps about all; otherwise at
-  // the RANSAC's own inlier counts.
+  // The support: the RANSACs' own inlier counts, or with a measured noise
+  // below the configured one both models' residuals under the threshold
+  // scaled to it.
   int rotation_count = rot.report.num_inliers, essential_count = result.report.num_inliers;
-  if (options.measure_noise && options.ransac.sigma_px > 0) {
-    const double scale = std::clamp(result.report.noise_px / options.ransac.sigma_px, 0.2, 1.0);
-    const double t1 = options.ransac.threshold_px * scale;
-    essential_count = CountBelow(five, result.best().model, t1);
-    rotation_count =
-        CountBelow(rotation, rot.best().model, t1 * std::sqrt(5.99 / 3.84) * std::sqrt(2.0));
+  if (result.report.noise_px < options.ransac.sigma_px) {
+    const double scale = std::max(result.report.noise_px / options.ransac.sigma_px, 0.2);
+    const double t = options.ransac.threshold_px * scale;
+    essential_count = CountBelow(five, result.best().model, t);
+    rotation_count = CountBelow(rotation, rot.best().model, t);
   }
   const double support = double(rotation_count) / std::max(1, essential_count);
   if (!NoParallax(parallax, thresholds) && support < options.rotation_support_ratio) return result;

@@ -41,13 +41,15 @@ struct RelativePoseEngineOptions {
   // of the essential matrix's inliers (at least kMinNoiseInliers of them),
   // instead of ransac.sigma_px. A configured sigma above the images' own
   // (1 px against about 0.4 on KITTI and the rendered street) raises the
-  // thresholds until slow forward motion reads as a pure rotation. With it,
-  // rotation_support_ratio compares counts at the measured noise too: the
-  // essential matrix's residuals below ransac.threshold_px x noise /
-  // sigma_px, the rotation's below that x sqrt(5.99 / 3.84) x sqrt(2) (a
-  // 2-D transfer error, both images noisy), the same 95% quantile of each.
-  // At 2 px a rotation keeps nearly every inlier of a slow sideways motion
-  // with 0.3 px noise.
+  // thresholds until slow forward motion reads as a pure rotation. A
+  // measured noise below sigma_px also scales the threshold at which
+  // rotation_support_ratio counts both models' residuals (at 2 px a rotation
+  // keeps 0.99 of a slow sideways motion's inliers with 0.3 px noise).
+  // Counting each model at its own 95% quantile instead (the rotation's 2-D
+  // transfer error at sqrt(5.99 / 3.84) x sqrt(2) of the essential matrix's
+  // threshold) made the rule fire on a true rotation, but labelled more of
+  // the simulator's frames at 50% outliers degenerate (`rsslam bench
+  // proposals`, rs_mono_5pt 1.53% -> 1.69% of the path).
   bool measure_noise = false;
   // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
   // least this fraction of the essential matrix's inliers, the motion is
