@@ -89,7 +89,11 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   const double offset = Number(calibrated, "self_calibration.disparity_offset_px");
   EXPECT_GT(offset, 0.6);
   EXPECT_LT(offset, 1.3);
-  EXPECT_LT(Number(calibrated, "self_calibration.std_px"), 0.1);
+  // Errors shared within a frame pair: the pairs' spread says more than
+  // independent residuals (0.17 against 0.04 px).
+  EXPECT_LT(Number(calibrated, "self_calibration.std_px"), DisparityOffsetOptions().max_std_px);
+  EXPECT_GT(Number(calibrated, "self_calibration.std_between_pairs_px"),
+            2 * Number(calibrated, "self_calibration.std_independent_px"));
   const double scale_plain = Number(plain, "ate_sim3.scale");
   const double scale_calibrated = Number(calibrated, "ate_sim3.scale");
   EXPECT_LT(scale_plain, 0.93) << "the published calibration's scale error is gone?";

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -19,13 +20,20 @@ StereoRig KittiLikeRig() { return StereoRig{{718.856, 718.856, 607.19, 185.22, 1
 // away; their measured (uL, uR, v) carry Gaussian noise and the right column
 // is `offset_px` right of the calibrated rig's (d_measured = d_true - offset).
 // depth_m > 0 puts every point of the first frame of each pair at that depth.
+// pair_offset_sigma_px > 0 adds to each pair's offset its own Gaussian
+// error: errors shared by a pair's points, which independent residuals
+// cannot reveal.
 std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, double sigma_px,
-                                        int pairs, uint64_t seed, double depth_m = 0) {
+                                        int pairs, uint64_t seed, double depth_m = 0,
+                                        double pair_offset_sigma_px = 0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u01(0, 1);
   std::normal_distribution<double> noise(0, sigma_px);
+  std::normal_distribution<double> pair_noise(0, 1);
   std::vector<StereoPointPairs> out;
   for (int k = 0; k < pairs; ++k) {
+    const double pair_offset_px =
+        offset_px + (pair_offset_sigma_px > 0 ? pair_offset_sigma_px * pair_noise(rng) : 0.0);
     const SE3 T_1_2(ExpSO3(Eigen::Vector3d(0.002, 0.03 * u01(rng), 0.001)),
                     Eigen::Vector3d(0.05, -0.02, 1.0));
     StereoPointPairs pair;
@@ -39,7 +47,7 @@ std::vector<StereoPointPairs> DrivePast(const StereoRig& rig, double offset_px, 
       Eigen::Vector3d z1 = rig.Project(p_1), z2 = rig.Project(p_2);
       for (Eigen::Vector3d* m : {&z1, &z2}) {
         *m += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-        m->y() += offset_px;
+        m->y() += pair_offset_px;
       }
       if (!rig.left.InImage(Eigen::Vector2d(z2.x(), z2.z()))) continue;
       pair.z1.push_back(z1);
@@ -65,6 +73,40 @@ TEST(StereoSelfCalibration, RecoversTheDisparityOffsetOfADrive) {
     EXPECT_TRUE(e.converged);  // the inliers chosen again at the estimate no longer move it
     EXPECT_LE(e.rms_at_offset_px, e.rms_at_zero_px);
   }
+}
+
+// Each pair with its own error of the offset (0.4 px): the estimates over
+// seeds scatter by about 0.4 / sqrt(20), several times the std that
+// independent residuals give. The between-pairs std must see it.
+TEST(StereoSelfCalibration, StdCoversErrorsSharedWithinAPair) {
+  const StereoRig rig = KittiLikeRig();
+  std::vector<double> estimates, stds, independent;
+  for (uint64_t seed = 10; seed < 26; ++seed) {
+    const DisparityOffsetEstimate e = EstimateDisparityOffset(
+        DrivePast(rig, 0.7, 0.3, 20, seed, 0, 0.4), rig, DisparityOffsetOptions());
+    ASSERT_FALSE(e.at_range_edge);
+    estimates.push_back(e.offset_px);
+    stds.push_back(e.std_px);
+    independent.push_back(e.std_independent_px);
+    EXPECT_EQ(e.std_px, std::max(e.std_independent_px, e.std_between_pairs_px));
+  }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / v.size();
+  };
+  const double m = mean(estimates);
+  double ss = 0;
+  for (double x : estimates) ss += (x - m) * (x - m);
+  const double scatter = std::sqrt(ss / (estimates.size() - 1));
+  EXPECT_NEAR(m, 0.7, 3 * scatter / std::sqrt(estimates.size()));
+  EXPECT_GT(scatter, 0.05);
+  // The independent-residual std misses most of the scatter; the reported one
+  // matches it within the noise of 16 seeds and 4 blocks a run (measured:
+  // scatter 0.114, mean std 0.084, independent 0.011).
+  EXPECT_LT(mean(independent), 0.5 * scatter);
+  EXPECT_GT(mean(stds), 0.6 * scatter);
+  EXPECT_LT(mean(stds), 1.6 * scatter);
 }
 
 TEST(StereoSelfCalibration, OutliersDoNotMoveTheEstimate) {
@@ -131,6 +173,10 @@ TEST(StereoSelfCalibration, OptionsAreChecked) {
   o = DisparityOffsetOptions();
   o.max_std_px = 0;
   EXPECT_FALSE(o.IsValid(&error));
+  o = DisparityOffsetOptions();
+  o.max_frame_gap = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("max_frame_gap"), std::string::npos) << error;
 }
 
 }  // namespace

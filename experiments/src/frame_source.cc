@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -190,14 +191,16 @@ std::unique_ptr<Frontend> CreateFrontend(const FrontendOptions& options,
 
 // The calibration pass (stereo_self_calibration.h): the frontend, without
 // an offset, over the first self_calibration.frames frames; the stereo
-// points tracked from one frame to the next go to EstimateDisparityOffset.
+// points each frame shares with the max_frame_gap frames before it go to
+// EstimateDisparityOffset.
 DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
                                                  const DatasetCalibration& calibration,
                                                  const std::function<Frame(size_t)>& load,
                                                  size_t frames) {
   auto frontend = CreateFrontend(FrontendFor(config), calibration);
   std::vector<StereoPointPairs> pairs;
-  std::unordered_map<int64_t, Eigen::Vector3d> previous;
+  const size_t max_gap = static_cast<size_t>(config.self_calibration.max_frame_gap);
+  std::deque<std::unordered_map<int64_t, Eigen::Vector3d>> previous;  // the last max_gap, newest last
   // Never past the run's own frames (dataset.max_frames).
   const size_t n = std::min(frames, static_cast<size_t>(config.self_calibration.frames));
   Prefetcher images(load, n);
@@ -205,18 +208,23 @@ DisparityOffsetEstimate CalibrateDisparityOffset(const ExperimentConfig& config,
     const FrameMeasurements m = frontend->Process(images.Get(i));
     if (m.skipped) continue;  // the gate matches the next frame against the last processed one
     std::unordered_map<int64_t, Eigen::Vector3d> current;
-    StereoPointPairs pair;
-    for (const Feature& f : m.features) {
-      if (!f.HasStereo()) continue;
-      const Eigen::Vector3d z(f.uv.x(), f.u_right, f.uv.y());
-      current.emplace(f.track_id, z);
-      const auto it = previous.find(f.track_id);
-      if (it == previous.end()) continue;
-      pair.z1.push_back(it->second);
-      pair.z2.push_back(z);
+    for (const Feature& f : m.features)
+      if (f.HasStereo()) current.emplace(f.track_id, Eigen::Vector3d(f.uv.x(), f.u_right, f.uv.y()));
+    for (size_t gap = 1; gap <= previous.size(); ++gap) {
+      const auto& before = previous[previous.size() - gap];
+      StereoPointPairs pair;
+      pair.frame = static_cast<int>(i);
+      for (const Feature& f : m.features) {  // the features' order, not the hash map's
+        if (!f.HasStereo()) continue;
+        const auto it = before.find(f.track_id);
+        if (it == before.end()) continue;
+        pair.z1.push_back(it->second);
+        pair.z2.push_back(current.at(f.track_id));
+      }
+      if (!pair.z1.empty()) pairs.push_back(std::move(pair));
     }
-    if (!pair.z1.empty()) pairs.push_back(std::move(pair));
-    previous = std::move(current);
+    previous.push_back(std::move(current));
+    if (previous.size() > max_gap) previous.pop_front();
   }
   DisparityOffsetEstimate e =
       EstimateDisparityOffset(pairs, *calibration.stereo, config.self_calibration);
@@ -461,6 +469,8 @@ Json SelfCalibrationJson(const DisparityOffsetEstimate& e) {
   if (!e.success) j.Set("reason", e.reason);
   j.Set("disparity_offset_px", e.offset_px);
   j.Set("std_px", e.std_px);
+  j.Set("std_independent_px", e.std_independent_px);
+  j.Set("std_between_pairs_px", e.std_between_pairs_px);
   j.Set("converged", e.converged);
   j.Set("at_range_edge", e.at_range_edge);
   j.Set("rounds", static_cast<unsigned long>(e.rounds));
@@ -483,6 +493,8 @@ DisparityOffsetEstimate SelfCalibrationFromJson(const Json& j) {
   if (!e.success) e.reason = get("reason").AsString();
   e.offset_px = get("disparity_offset_px").AsNumber();
   e.std_px = get("std_px").AsNumber();
+  e.std_independent_px = get("std_independent_px").AsNumber();
+  e.std_between_pairs_px = get("std_between_pairs_px").AsNumber();
   e.converged = get("converged").AsBool();
   e.at_range_edge = get("at_range_edge").AsBool();
   e.rounds = static_cast<int>(get("rounds").AsInteger());

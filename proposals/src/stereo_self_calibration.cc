@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <numeric>
 
 #include "rsslam/proposals/estimators.h"
 #include "rsslam/proposals/ransac.h"
@@ -15,6 +17,7 @@ bool DisparityOffsetOptions::IsValid(std::string* error) const {
   };
   if (frames < 0) return fail("self_calibration.frames must be >= 0 (0: off)");
   if (frames == 1) return fail("self_calibration.frames must be 0 (off) or at least 2");
+  if (max_frame_gap < 1) return fail("self_calibration.max_frame_gap must be >= 1");
   if (!(std::isfinite(min_offset_px) && std::isfinite(max_offset_px) &&
         min_offset_px < max_offset_px))
     return fail("self_calibration: min_offset_px < max_offset_px, both finite");
@@ -37,9 +40,14 @@ bool DisparityOffsetOptions::IsValid(std::string* error) const {
 
 namespace {
 
+// Pairs share frames: the spread between pairs is taken over blocks of the
+// pairs whose later frame lies in the same run of this many frames.
+constexpr int kFramesPerBlock = 5;
+
 // One frame pair: its usable points and the RANSAC's answer at the round's offset.
 struct CalibrationPair {
   std::vector<Eigen::Vector3d> z1, z2;
+  int block = 0;  // of frames, for std_between_pairs_px
   std::vector<int> inliers;
   SE3 T_1_2;
 };
@@ -73,15 +81,20 @@ double DirectionCost(const std::vector<Eigen::Vector3d>& p_from,
   return cost;
 }
 
+// One pair's share of the profile cost: both directions, each with its
+// motion refined at this offset.
+double PairCost(const CalibrationPair& c, const StereoRig& rig, const DisparityOffsetOptions& o,
+                double offset) {
+  const auto z1 = Shifted(c.z1, offset), z2 = Shifted(c.z2, offset);
+  const auto p1 = TriangulateAll(rig, z1), p2 = TriangulateAll(rig, z2);
+  return DirectionCost(p1, p2, z2, c.inliers, c.T_1_2, rig, o) +
+         DirectionCost(p2, p1, z1, c.inliers, c.T_1_2.Inverse(), rig, o);
+}
+
 double ProfileCost(const std::vector<CalibrationPair>& pairs, const StereoRig& rig,
                    const DisparityOffsetOptions& o, double offset) {
   double cost = 0;
-  for (const CalibrationPair& c : pairs) {
-    const auto z1 = Shifted(c.z1, offset), z2 = Shifted(c.z2, offset);
-    const auto p1 = TriangulateAll(rig, z1), p2 = TriangulateAll(rig, z2);
-    cost += DirectionCost(p1, p2, z2, c.inliers, c.T_1_2, rig, o);
-    cost += DirectionCost(p2, p1, z1, c.inliers, c.T_1_2.Inverse(), rig, o);
-  }
+  for (const CalibrationPair& c : pairs) cost += PairCost(c, rig, o, offset);
   return cost;
 }
 
@@ -94,6 +107,8 @@ std::vector<CalibrationPair> SelectInliers(const std::vector<StereoPointPairs>& 
     CalibrationPair c;
     c.z1 = usable[k].z1;
     c.z2 = usable[k].z2;
+    c.block = static_cast<int>((usable[k].frame >= 0 ? usable[k].frame : static_cast<int>(k)) /
+                               kFramesPerBlock);
     const auto z1 = Shifted(c.z1, offset), z2 = Shifted(c.z2, offset);
     const auto p1 = TriangulateAll(rig, z1), p2 = TriangulateAll(rig, z2);
     const StereoThreePointEstimator estimator(&p1, &p2, &z2, rig);
@@ -164,6 +179,7 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   std::vector<StereoPointPairs> usable;
   for (const StereoPointPairs& in : input) {
     StereoPointPairs c;
+    c.frame = in.frame;
     for (size_t i = 0; i < std::min(in.z1.size(), in.z2.size()); ++i) {
       const auto& a = in.z1[i];
       const auto& b = in.z2[i];
@@ -196,22 +212,46 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   e.rounds = std::min(e.rounds, o.max_rounds);
   e.pairs_used = static_cast<int>(pairs.size());
   for (const auto& c : pairs) e.points_used += static_cast<int>(c.inliers.size());
-  auto cost = [&](double offset) { return ProfileCost(pairs, rig, o, offset); };
   e.offset_px = estimate;
-  const double c_min = cost(e.offset_px);
   e.at_range_edge = e.offset_px - o.min_offset_px < o.grid_step_px * 0.5 ||
                     o.max_offset_px - e.offset_px < o.grid_step_px * 0.5;
+  // Each pair's profile cost at the estimate and a step either side: the
+  // curvature, and each pair's slope for the spread between pairs.
+  const double h = 0.05;
+  std::vector<double> below, at, above;
+  for (const CalibrationPair& c : pairs) {
+    below.push_back(PairCost(c, rig, o, e.offset_px - h));
+    at.push_back(PairCost(c, rig, o, e.offset_px));
+    above.push_back(PairCost(c, rig, o, e.offset_px + h));
+  }
+  auto sum = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); };
+  const double c_min = sum(at);
+  const double curvature = (sum(above) - 2 * c_min + sum(below)) / (h * h);
   // 3 components in each direction an inlier.
   const double components = 6.0 * e.points_used;
   e.rms_at_offset_px = std::sqrt(c_min / components);
-  e.rms_at_zero_px = std::sqrt(cost(0.0) / components);
-  // C / sigma^2 grows by 1 at one std of a Gaussian likelihood: C ~ C_min +
-  // sigma^2 (x - x*)^2 / std^2. The two directions repeat the same
-  // measurements, so only half the curvature is information.
-  const double h = 0.05;
-  const double curvature = (cost(e.offset_px + h) - 2 * c_min + cost(e.offset_px - h)) / (h * h);
+  e.rms_at_zero_px = std::sqrt(ProfileCost(pairs, rig, o, 0.0) / components);
+  // Independent residuals: C / sigma^2 grows by 1 at one std of a Gaussian
+  // likelihood, C ~ C_min + sigma^2 (x - x*)^2 / std^2. The two directions
+  // repeat the same measurements, so only half the curvature is information.
   const double sigma2 = c_min / components;
-  e.std_px = curvature > 0 ? std::sqrt(2.0 * sigma2 / (0.5 * curvature)) : HUGE_VAL;
+  e.std_independent_px = curvature > 0 ? std::sqrt(2.0 * sigma2 / (0.5 * curvature)) : HUGE_VAL;
+  // Between pairs (the sandwich, Huber 1967): var = Var(sum of the pairs'
+  // slopes) / curvature^2, the slopes summed over blocks of frames (pairs
+  // share frames). On KITTI the minima of single consecutive pairs scatter
+  // by 0.7 px (06 and 01, 49 pairs), twice what independent residuals
+  // predict: errors repeat within a pair, and the pairs differ in depth and
+  // motion.
+  std::map<int, double> block_slopes;
+  for (size_t k = 0; k < pairs.size(); ++k)
+    block_slopes[pairs[k].block] += (above[k] - below[k]) / (2 * h);
+  const size_t blocks = block_slopes.size();
+  double slope_var = 0;
+  for (const auto& [block, g] : block_slopes) slope_var += g * g;
+  e.std_between_pairs_px = blocks >= 2 && curvature > 0
+                               ? std::sqrt(slope_var * blocks / (blocks - 1)) / curvature
+                               : HUGE_VAL;
+  e.std_px = std::max(e.std_independent_px, e.std_between_pairs_px);
   if (e.at_range_edge) {
     e.reason = "the minimum lies on the edge of the search range";
   } else if (!(curvature > 0)) {

@@ -17,7 +17,10 @@
 // with both motions refined at that offset (e_fwd: points triangulated in
 // frame 1 reprojected into both cameras of frame 2; e_rev the other way, so
 // neither frame's depth noise is favoured), is minimised over the offset
-// (grid, then golden section). Its curvature gives the standard deviation.
+// (grid, then golden section). The standard deviation is the larger of the
+// curvature's (independent residuals) and the sandwich's (how much the
+// pairs' slopes at the minimum scatter): on KITTI the second is 2-4 times
+// the first.
 // A two-view bundle adjustment with the points as parameters was tried in
 // its place: as good in simulation, but on KITTI it put the offset 0.4 px
 // (01) and 0.19 px (06) below this one, far from what the ground-truth
@@ -37,6 +40,13 @@ namespace rsslam {
 
 struct DisparityOffsetOptions {
   int frames = 0;                // frames of the calibration pass; 0: off (the rsslam run config)
+  // Each frame is paired with the 1..max_frame_gap frames before it whose
+  // points it still tracks: a wider baseline changes the points' depths
+  // more, and the offset is seen in how near and far points agree on that
+  // change. KITTI (1000 ORB, first 50 frames), gap 1 -> 5: std 0.087 ->
+  // 0.03 px on 01, 0.091 -> 0.03 on 06, and the estimates of three ORB
+  // settings spread over 0.12 instead of 0.24 px on 01.
+  int max_frame_gap = 5;
   double min_offset_px = -1.5;   // search range
   double max_offset_px = 3.0;
   double grid_step_px = 0.25;    // coarse grid before the golden section
@@ -50,24 +60,36 @@ struct DisparityOffsetOptions {
   int min_points = 10;           // a pair with fewer inliers is not used
   int max_rounds = 6;            // inlier selection at the last estimate, then the profile again
   // An estimate less precise than this is reported but not used (success
-  // false): a scene whose points lie at one depth barely constrains it.
-  double max_std_px = 0.15;
+  // false): a scene whose points lie at one depth barely constrains it
+  // (std over 1 px). KITTI 01's first 25 frames give 0.91 +- 0.17 px, still
+  // far better than the published calibration's 0 (14% too long).
+  double max_std_px = 0.25;
   uint64_t seed = 1;
 
   bool IsValid(std::string* error) const;
 };
 
-// (uL, uR, v) of the same points in two consecutive frames, as measured
-// (no offset applied).
+// (uL, uR, v) of the same points in two frames, as measured (no offset
+// applied). `frame`: the later frame's index, which groups pairs that share
+// frames for std_between_pairs_px; -1: the pair's position in the input.
 struct StereoPointPairs {
   std::vector<Eigen::Vector3d> z1, z2;
+  int frame = -1;
 };
 
 struct DisparityOffsetEstimate {
   bool success = false;      // converged, inside the range, std <= max_std_px
   std::string reason;        // why not, when !success
   double offset_px = 0;
-  double std_px = 0;         // from the profile's curvature, residual scale estimated
+  // The larger of std_independent_px and std_between_pairs_px (max_std_px
+  // tests it).
+  double std_px = 0;
+  // From the profile's curvature, residuals independent with the scale
+  // estimated from them.
+  double std_independent_px = 0;
+  // From the spread of the pairs' slopes of the cost at the estimate (blocks
+  // of 5 consecutive pairs): honest when errors repeat within a pair.
+  double std_between_pairs_px = 0;
   bool at_range_edge = false;  // the minimum is on the search range's edge
   bool converged = false;    // the last round moved the estimate less than tolerance_px
   int rounds = 0;            // of inlier selection and minimisation
