@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -163,6 +164,23 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
   EXPECT_GE(pure_rotation_frames(fixed + ", min_parallax_p90_sigmas: 1.0e9}}}", "median_only"), 3)
       << "the frames no longer test the rule";
   EXPECT_EQ(pure_rotation_frames("", "defaults"), 0);
+  // steps.csv says which noise the test used: the configured 1 px, or the
+  // one measured on each pair (about 0.4 px on 06; frame 0 has no pair).
+  auto noise = [&](const std::string& name) {
+    std::vector<double> v;
+    for (const std::string& x : Column(tmp.path() / name / "steps.csv", "noise_px"))
+      if (x != "nan") v.push_back(std::stod(x));
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  const std::vector<double> configured = noise("p90"), measured = noise("defaults");
+  ASSERT_GE(configured.size(), 20u);
+  EXPECT_DOUBLE_EQ(configured.front(), 1.0);
+  EXPECT_DOUBLE_EQ(configured.back(), 1.0);
+  ASSERT_GE(measured.size(), 20u);
+  const double median = measured[measured.size() / 2];
+  EXPECT_GT(median, 0.25);
+  EXPECT_LT(median, 0.6);
 }
 
 TEST_F(DegenerateRun, AllFeaturesOutliersFailsFramesButFinishes) {

@@ -506,6 +506,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     const ProposalStats stats = proposal_->stats();
     summary.num_hypotheses = stats.num_hypotheses;
     summary.inlier_ratio = stats.inlier_ratio;
+    summary.noise_px = stats.noise_px;
     summary.degeneracy = stats.degeneracy;
     const bool lost = stats.degeneracy == "too_few_matches" || stats.degeneracy == "low_inlier_ratio";
     summary.tracking = lost ? "lost" : (lost_frames_ > 0 ? "reinitialised" : "ok");

@@ -103,6 +103,7 @@ class FastSlamEstimator : public RunEstimator {
         .Add("resampled", s.resampled)
         .Add("hypotheses", s.num_hypotheses)
         .Add("inlier_ratio", s.inlier_ratio)
+        .Add("noise_px", s.noise_px)
         .Add("degeneracy", s.degeneracy)
         .Add("tracking", s.tracking)
         .Add("best_particle", s.best_particle)

@@ -82,6 +82,7 @@ ProposalStats MakeStats(const RansacProposalReport& r) {
   ProposalStats s;
   s.num_hypotheses = r.hypotheses_used;
   s.inlier_ratio = r.ransac.inlier_ratio;
+  if (r.ransac.noise_px > 0) s.noise_px = r.ransac.noise_px;  // the 5-point engine's
   if (r.degeneracy != ProposalDegeneracy::kNone) s.degeneracy = ToString(r.degeneracy);
   return s;
 }

@@ -28,6 +28,7 @@ struct StepSummary {
   // Proposal.
   int num_hypotheses = 0;
   double inlier_ratio = 0;
+  double noise_px = kNaN;  // ProposalStats::noise_px
   // Why the proposal found this frame degenerate (standstill, pure rotation,
   // too few matches, ...); empty when it was not (ProposalStats::degeneracy).
   std::string degeneracy;
