@@ -136,7 +136,9 @@ void BindRansacOptions(Binder& b, RansacOptions* o) {
           "(needs second_ransac: false)");
   b.Field("screen_inliers", &o->screen_inliers, "inliers a screening refinement uses at most");
   b.Field("screen_iterations", &o->screen_iterations, "refinement steps of a screening");
-  b.Field("sigma_px", &o->sigma_px, "image noise for covariances and weights, px");
+  b.Field("sigma_px", &o->sigma_px,
+          "image noise for covariances and weights, px; the FastSLAM proposals (rs_*, p3p_map) "
+          "use frontend.pixel_sigma instead");
   b.Enum("weighting", &o->weighting, ToString, MixtureWeightingFromString,
          {MixtureWeighting::kInlierCount, MixtureWeighting::kScoreSoftmax});
   b.Field("softmax_temperature", &o->softmax_temperature);
