@@ -164,8 +164,8 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
   EXPECT_GE(pure_rotation_frames(fixed + ", min_parallax_p90_sigmas: 1.0e9}}}", "median_only"), 3)
       << "the frames no longer test the rule";
   EXPECT_EQ(pure_rotation_frames("", "defaults"), 0);
-  // steps.csv says which noise the test used: the configured 1 px, or the
-  // one measured on each pair (about 0.4 px on 06; frame 0 has no pair).
+  // steps.csv gives the noise measured on each pair (about 0.4 px on 06;
+  // frame 0 has no pair), nan where none was measured.
   auto noise = [&](const std::string& name) {
     std::vector<double> v;
     for (const std::string& x : Column(tmp.path() / name / "steps.csv", "noise_px"))
@@ -173,10 +173,8 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
     std::sort(v.begin(), v.end());
     return v;
   };
-  const std::vector<double> configured = noise("p90"), measured = noise("defaults");
-  ASSERT_GE(configured.size(), 20u);
-  EXPECT_DOUBLE_EQ(configured.front(), 1.0);
-  EXPECT_DOUBLE_EQ(configured.back(), 1.0);
+  EXPECT_TRUE(noise("p90").empty()) << "measure_noise: false measures nothing";
+  const std::vector<double> measured = noise("defaults");
   ASSERT_GE(measured.size(), 20u);
   const double median = measured[measured.size() / 2];
   EXPECT_GT(median, 0.25);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "rsslam/experiments/config.h"
+#include "rsslam/experiments/frame_source.h"
 #include "rsslam/experiments/json.h"
 #include "rsslam/experiments/runner.h"
 #include "test_data.h"
@@ -99,6 +100,25 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   EXPECT_LT(scale_plain, 0.93) << "the published calibration's scale error is gone?";
   EXPECT_LT(std::abs(scale_calibrated - 1), 0.5 * std::abs(scale_plain - 1));
   EXPECT_LT(Number(calibrated, "ate_se3.rmse"), Number(plain, "ate_se3.rmse"));
+}
+
+// A flat profile's std is unbounded; the cache entry writes it as null and
+// must read it back, or every later run would compute the pass again.
+TEST(SelfCalibrationRun, EstimateWithAnUnboundedStdRoundTripsThroughJson) {
+  DisparityOffsetEstimate e;
+  e.reason = "the profile cost is flat (all points at one depth?)";
+  e.offset_px = 0.3;
+  e.std_px = e.std_independent_px = HUGE_VAL;
+  e.rounds = 2;
+  const DisparityOffsetEstimate back =
+      SelfCalibrationFromJson(ParseJson(SelfCalibrationJson(e).Dump(), "entry.json"));
+  EXPECT_FALSE(back.success);
+  EXPECT_EQ(back.reason, e.reason);
+  EXPECT_EQ(back.offset_px, 0.3);
+  EXPECT_TRUE(std::isinf(back.std_px));
+  EXPECT_TRUE(std::isinf(back.std_independent_px));
+  EXPECT_EQ(back.std_between_pairs_px, 0.0);
+  EXPECT_EQ(back.rounds, 2);
 }
 
 // The cache of the pass (`rsslam run --cache`, shared by a sweep's runs): a

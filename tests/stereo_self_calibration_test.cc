@@ -109,6 +109,21 @@ TEST(StereoSelfCalibration, StdCoversErrorsSharedWithinAPair) {
   EXPECT_LT(mean(stds), 1.6 * scatter);
 }
 
+// Under kMinStdBlocks blocks of frames the pairs' scatter says too little:
+// the std is the curvature's alone.
+TEST(StereoSelfCalibration, FewPairsFallBackToTheIndependentStd) {
+  const StereoRig rig = KittiLikeRig();
+  const DisparityOffsetEstimate e =
+      EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 8, 3), rig, DisparityOffsetOptions());
+  ASSERT_TRUE(e.success) << e.reason;
+  EXPECT_EQ(e.std_between_pairs_px, 0.0);
+  EXPECT_GT(e.std_independent_px, 0.0);
+  EXPECT_EQ(e.std_px, e.std_independent_px);
+  const DisparityOffsetEstimate more =
+      EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 20, 3), rig, DisparityOffsetOptions());
+  EXPECT_GT(more.std_between_pairs_px, 0.0);
+}
+
 TEST(StereoSelfCalibration, OutliersDoNotMoveTheEstimate) {
   const StereoRig rig = KittiLikeRig();
   auto pairs = DrivePast(rig, 0.7, 0.3, 20, 4);

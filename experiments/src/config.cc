@@ -253,7 +253,7 @@ void BindOutputConfig(Binder& b, OutputConfig* o) {
 void BindDisparityOffsetOptions(Binder& b, DisparityOffsetOptions* o) {
   b.Field("frames", &o->frames, "frames of the calibration pass before the run; 0: off");
   b.Field("max_frame_gap", &o->max_frame_gap,
-          "each frame paired with the frames up to this many before it");
+          "each frame paired with the processed frames up to this many before it");
   b.Field("min_offset_px", &o->min_offset_px, "search range of the offset");
   b.Field("max_offset_px", &o->max_offset_px);
   b.Field("grid_step_px", &o->grid_step_px, "coarse grid before the golden section");

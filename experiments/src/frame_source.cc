@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <cmath>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -288,8 +289,9 @@ DisparityOffsetEstimate CachedCalibration(const ExperimentConfig& config,
       const Json* k = entry.Find("key");
       const Json* e = entry.Find("estimate");
       if (k && k->is_string() && k->AsString() == key && e) {
+        const DisparityOffsetEstimate cached = SelfCalibrationFromJson(*e);
         *from_cache = true;
-        return SelfCalibrationFromJson(*e);
+        return cached;
       }
     } catch (const std::exception&) {
       // A damaged entry is a miss; the pass below replaces it.
@@ -492,9 +494,14 @@ DisparityOffsetEstimate SelfCalibrationFromJson(const Json& j) {
   e.success = get("success").AsBool();
   if (!e.success) e.reason = get("reason").AsString();
   e.offset_px = get("disparity_offset_px").AsNumber();
-  e.std_px = get("std_px").AsNumber();
-  e.std_independent_px = get("std_independent_px").AsNumber();
-  e.std_between_pairs_px = get("std_between_pairs_px").AsNumber();
+  // An unbounded std (a flat profile) is written as null.
+  auto std_of = [&](const char* key) {
+    const Json& v = get(key);
+    return v.is_null() ? HUGE_VAL : v.AsNumber();
+  };
+  e.std_px = std_of("std_px");
+  e.std_independent_px = std_of("std_independent_px");
+  e.std_between_pairs_px = std_of("std_between_pairs_px");
   e.converged = get("converged").AsBool();
   e.at_range_edge = get("at_range_edge").AsBool();
   e.rounds = static_cast<int>(get("rounds").AsInteger());

@@ -105,7 +105,10 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   if (options.measure_noise) {
     const double measured =
         MeasureNoisePx(five, result.best().model.Essential(), result.best().inliers);
-    if (measured > 0) result.report.noise_px = measured;
+    if (measured > 0) {
+      result.report.noise_px = measured;
+      result.report.noise_measured = true;
+    }
   }
   // Degenerate motion: sample rotations instead of garbage essential matrices.
   // Only a rotation with rotation_support_ratio of the inliers matters, so the
@@ -140,6 +143,7 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   RansacResult<RelativePose> out;
   out.report = rot.report;
   out.report.noise_px = result.report.noise_px;
+  out.report.noise_measured = result.report.noise_measured;
   out.report.iterations += result.report.iterations;
   out.report.second_iterations += result.report.second_iterations;
   out.report.models_evaluated += result.report.models_evaluated;

@@ -82,7 +82,7 @@ ProposalStats MakeStats(const RansacProposalReport& r) {
   ProposalStats s;
   s.num_hypotheses = r.hypotheses_used;
   s.inlier_ratio = r.ransac.inlier_ratio;
-  if (r.ransac.noise_px > 0) s.noise_px = r.ransac.noise_px;  // the 5-point engine's
+  if (r.ransac.noise_measured) s.noise_px = r.ransac.noise_px;  // the 5-point engine's
   if (r.degeneracy != ProposalDegeneracy::kNone) s.degeneracy = ToString(r.degeneracy);
   return s;
 }
@@ -186,6 +186,7 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.noise_px = result_.report.noise_px;
+      degenerate.report.noise_measured = result_.report.noise_measured;
       degenerate.report.degeneracy = RansacDegeneracy::kLowParallax;
       degenerate.report.degeneracy_reason =
           "rotation-only parallax: median below " + std::to_string(thresholds.median_deg) +

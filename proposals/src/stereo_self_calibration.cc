@@ -248,9 +248,8 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   const size_t blocks = block_slopes.size();
   double slope_var = 0;
   for (const auto& [block, g] : block_slopes) slope_var += g * g;
-  e.std_between_pairs_px = blocks >= 2 && curvature > 0
-                               ? std::sqrt(slope_var * blocks / (blocks - 1)) / curvature
-                               : HUGE_VAL;
+  if (static_cast<int>(blocks) >= kMinStdBlocks && curvature > 0)
+    e.std_between_pairs_px = std::sqrt(slope_var * blocks / (blocks - 1)) / curvature;
   e.std_px = std::max(e.std_independent_px, e.std_between_pairs_px);
   if (e.at_range_edge) {
     e.reason = "the minimum lies on the edge of the search range";

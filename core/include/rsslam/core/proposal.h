@@ -68,9 +68,9 @@ struct PoseSample {
 struct ProposalStats {
   int num_hypotheses = 0;
   double inlier_ratio = 0;  // of the best hypothesis; 0 when not applicable
-  // The image noise (px) the proposal's no-parallax test used: measured on
-  // the frame pair (rs_mono_5pt with ransac.mono.measure_noise) or the
-  // configured sigma; NaN for proposals without the test.
+  // The image noise (px) measured on the frame pair (rs_mono_5pt with
+  // ransac.mono.measure_noise, from at least kMinNoiseInliers inliers); NaN
+  // when nothing was measured (the configured sigma was used, or no model).
   double noise_px = std::numeric_limits<double>::quiet_NaN();
   // Why the frame was degenerate for this proposal ("" when it was not):
   // the proposal's own name, e.g. "standstill", "too_few_matches".

@@ -121,8 +121,10 @@ struct RansacReport {
   double inlier_ratio = 0.0;
   int hypotheses_kept = 0;
   double time_ms = 0.0;
-  // EstimateRelativePose: the image noise its no-parallax thresholds used, px.
+  // EstimateRelativePose: the image noise its no-parallax thresholds used, px,
+  // and whether it was measured on the pair (else ransac.sigma_px).
   double noise_px = 0.0;
+  bool noise_measured = false;
 };
 
 template <class Model>

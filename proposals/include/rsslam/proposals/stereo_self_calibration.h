@@ -19,8 +19,10 @@
 // neither frame's depth noise is favoured), is minimised over the offset
 // (grid, then golden section). The standard deviation is the larger of the
 // curvature's (independent residuals) and the sandwich's (how much the
-// pairs' slopes at the minimum scatter): on KITTI the second is 2-4 times
-// the first.
+// pairs' slopes at the minimum scatter): on KITTI the second is 2-3 times
+// the first. Neither covers the estimate's bias from the image noise: in
+// simulation it is +0.002, +0.025 and +0.061 px at 0.1, 0.2 and 0.3 px of
+// noise (about the noise squared), well above the std at 0.3 px.
 // A two-view bundle adjustment with the points as parameters was tried in
 // its place: as good in simulation, but on KITTI it put the offset 0.4 px
 // (01) and 0.19 px (06) below this one, far from what the ground-truth
@@ -40,13 +42,15 @@ namespace rsslam {
 
 struct DisparityOffsetOptions {
   int frames = 0;                // frames of the calibration pass; 0: off (the rsslam run config)
-  // Each frame is paired with the 1..max_frame_gap frames before it whose
-  // points it still tracks: a wider baseline changes the points' depths
-  // more, and the offset is seen in how near and far points agree on that
-  // change. KITTI (1000 ORB, first 50 frames), gap 1 -> 5: std 0.087 ->
-  // 0.03 px on 01, 0.091 -> 0.03 on 06, and the estimates of three ORB
-  // settings spread over 0.12 instead of 0.24 px on 01.
-  int max_frame_gap = 5;
+  // Each frame is paired with the 1..max_frame_gap processed frames before
+  // it whose points it still tracks. Gaps above 1 reuse each measurement in
+  // more pairs without making the estimate more precise in simulation (its
+  // spread over 16 seeds 0.0131 -> 0.0125 px at gap 5, 0.3 px noise), add to
+  // the noise's bias (+0.068 -> +0.092 px there) and leave
+  // std_between_pairs_px about 40% short (0.0076 against the spread). On
+  // KITTI (first 50 frames) gap 5 moves 06 from 0.16 to 0.26 px and 01 from
+  // 0.99 to 0.92, within the gap-1 std; the default stays 1.
+  int max_frame_gap = 1;
   double min_offset_px = -1.5;   // search range
   double max_offset_px = 3.0;
   double grid_step_px = 0.25;    // coarse grid before the golden section
@@ -77,18 +81,27 @@ struct StereoPointPairs {
   int frame = -1;
 };
 
+// Blocks of frames the between-pairs std needs; with fewer it is not
+// computed.
+inline constexpr int kMinStdBlocks = 4;
+
 struct DisparityOffsetEstimate {
   bool success = false;      // converged, inside the range, std <= max_std_px
   std::string reason;        // why not, when !success
   double offset_px = 0;
   // The larger of std_independent_px and std_between_pairs_px (max_std_px
-  // tests it).
+  // tests it); std_independent_px with fewer than kMinStdBlocks blocks.
   double std_px = 0;
   // From the profile's curvature, residuals independent with the scale
   // estimated from them.
   double std_independent_px = 0;
-  // From the spread of the pairs' slopes of the cost at the estimate (blocks
-  // of 5 consecutive pairs): honest when errors repeat within a pair.
+  // From the spread of the pairs' slopes of the cost at the estimate, summed
+  // over blocks of 5 frames; 0 when there are fewer than kMinStdBlocks
+  // blocks (fewer than about 20 frames). It covers errors shared within a
+  // pair or a few frames, not errors that follow a track for its whole
+  // life: in simulation (0.3 px noise, gap 1, 16 seeds) it is 0.0117 px for
+  // a spread of 0.0131 with independent noise, and 0.0137 for 0.0243 with a
+  // 0.2 px bias per track.
   double std_between_pairs_px = 0;
   bool at_range_edge = false;  // the minimum is on the search range's edge
   bool converged = false;    // the last round moved the estimate less than tolerance_px
