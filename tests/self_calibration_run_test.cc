@@ -102,6 +102,27 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   EXPECT_LT(Number(calibrated, "ate_se3.rmse"), Number(plain, "ate_se3.rmse"));
 }
 
+// With the pass's seed 4 the inlier rounds on KITTI 01 end in a cycle (0.988
+// and 1.007 px in turn from round 6 on); before the cycle was recognised the
+// estimate was refused as not converged, and the run kept the published
+// calibration (14% too long).
+TEST(SelfCalibrationRun, AlternatingInlierRoundsStillGiveAnEstimate) {
+  RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
+  TempDir tmp;
+  const Json m = RunAndReadMetrics("dataset: {kind: kitti, path: " + kitti.string() +
+                                       ", sequence: \"01\", sensor: stereo, max_frames: 50}\n"
+                                       "estimator: {proposal: rs_stereo_3pt_single, "
+                                       "fastslam: {num_particles: 1}}\n"
+                                       "self_calibration: {frames: 50, seed: 4}\n"
+                                       "output: {progress: false, map_ply: false}\n",
+                                   tmp.path() / "run");
+  EXPECT_TRUE(m.FindPath("self_calibration.converged")->AsBool());
+  EXPECT_TRUE(m.FindPath("self_calibration.success")->AsBool());
+  EXPECT_GT(Number(m, "self_calibration.rounds"), 6);
+  const double offset = Number(m, "self_calibration.disparity_offset_px");
+  EXPECT_NEAR(offset, 0.997, 0.02);
+}
+
 // A flat profile's std is unbounded; the cache entry writes it as null and
 // must read it back, or every later run would compute the pass again.
 TEST(SelfCalibrationRun, EstimateWithAnUnboundedStdRoundTripsThroughJson) {

@@ -192,9 +192,15 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   }
   // Inliers chosen at one offset favour that offset (a point whose noise
   // hides the true offset's misfit stays in): each round chooses them again
-  // at the last estimate, until it moves less than the tolerance.
+  // at the last estimate, until it moves less than the tolerance (or
+  // alternates between two values).
   std::vector<CalibrationPair> pairs;
+  std::vector<double> estimates;  // of the rounds so far
   double estimate = 0;
+  double cycle_px = 0;  // the two estimates' distance when the rounds alternate
+  auto near = [&](size_t a, size_t b) {
+    return std::abs(estimates[a] - estimates[b]) < o.tolerance_px;
+  };
   for (e.rounds = 1; e.rounds <= o.max_rounds; ++e.rounds) {
     pairs = SelectInliers(usable, rig, o, estimate);
     if (pairs.empty()) {
@@ -202,9 +208,20 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
                  " stereo inliers tracked from the previous frame";
       return e;
     }
-    const double previous = estimate;
     estimate = MinimiseProfile(pairs, rig, o, e.rounds == 1, estimate);
-    if (e.rounds > 1 && std::abs(estimate - previous) < o.tolerance_px) {
+    estimates.push_back(estimate);
+    const size_t r = estimates.size() - 1;
+    if (r >= 1 && near(r, r - 1)) {
+      e.converged = true;
+      break;
+    }
+    // Two rounds in a row back where they were two rounds before: the
+    // inliers alternate between two sets (KITTI 01, pass seed 4: 0.988 and
+    // 1.007 px from round 6 on). The midpoint counts as converged if the two
+    // are closer than the std (tested below).
+    if (r >= 3 && near(r, r - 2) && near(r - 1, r - 3)) {
+      cycle_px = std::abs(estimates[r] - estimates[r - 1]);
+      estimate = 0.5 * (estimates[r] + estimates[r - 1]);
       e.converged = true;
       break;
     }
@@ -257,6 +274,10 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
     e.reason = "the profile cost is flat (all points at one depth?)";
   } else if (!e.converged) {
     e.reason = "the estimate still moved after " + std::to_string(o.max_rounds) + " rounds";
+  } else if (cycle_px > e.std_px) {
+    e.converged = false;
+    e.reason = "the rounds alternate between two estimates " + std::to_string(cycle_px) +
+               " px apart, more than the std";
   } else if (!(e.std_px <= o.max_std_px)) {
     e.reason = "std " + std::to_string(e.std_px) +
                " px above max_std_px (points at too few depths?)";

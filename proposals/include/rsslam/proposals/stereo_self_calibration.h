@@ -64,7 +64,9 @@ struct DisparityOffsetOptions {
   int ransac_iterations = 500;
   int refine_iterations = 10;    // Levenberg-Marquardt iterations of each motion refinement
   int min_points = 10;           // a pair with fewer inliers is not used
-  int max_rounds = 6;            // inlier selection at the last estimate, then the profile again
+  // Inlier selection at the last estimate, then the profile again; KITTI 01
+  // needs 4-6 rounds, and 9 to show a two-value cycle (pass seed 4).
+  int max_rounds = 10;
   // An estimate less precise than this is reported but not used (success
   // false): a scene whose points lie at one depth barely constrains it
   // (std over 1 px). KITTI 01's first 25 frames give 0.91 +- 0.17 px, still
