@@ -91,7 +91,7 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   EXPECT_GT(offset, 0.6);
   EXPECT_LT(offset, 1.3);
   // Errors shared within a frame pair: the pairs' spread says more than
-  // independent residuals (0.17 against 0.04 px).
+  // independent residuals (0.18 against 0.04 px).
   EXPECT_LT(Number(calibrated, "self_calibration.std_px"), DisparityOffsetOptions().max_std_px);
   EXPECT_GT(Number(calibrated, "self_calibration.std_between_pairs_px"),
             2 * Number(calibrated, "self_calibration.std_independent_px"));

@@ -69,7 +69,7 @@ struct DisparityOffsetOptions {
   int max_rounds = 10;
   // An estimate less precise than this is reported but not used (success
   // false): a scene whose points lie at one depth barely constrains it
-  // (std over 1 px). KITTI 01's first 25 frames give 0.91 +- 0.17 px, still
+  // (std over 1 px). KITTI 01's first 25 frames give 0.91 +- 0.18 px, still
   // far better than the published calibration's 0 (14% too long).
   double max_std_px = 0.25;
   uint64_t seed = 1;
