@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <map>
 #include <random>
 
 #include "rsslam/core/se3.h"
@@ -122,6 +124,73 @@ TEST(StereoSelfCalibration, FewPairsFallBackToTheIndependentStd) {
   const DisparityOffsetEstimate more =
       EstimateDisparityOffset(DrivePast(rig, 0.7, 0.3, 20, 3), rig, DisparityOffsetOptions());
   EXPECT_GT(more.std_between_pairs_px, 0.0);
+}
+
+// A drive through a fixed world: 800 points beside and ahead of the road,
+// seen from frame to frame while 3-80 m away, the car 1 m a frame with a
+// gentle weave. Consecutive frames are paired by point, as the calibration
+// pass pairs tracks.
+std::vector<StereoPointPairs> TrackedDrive(const StereoRig& rig, double offset_px, double sigma_px,
+                                           int frames, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::normal_distribution<double> noise(0, sigma_px);
+  std::vector<Eigen::Vector3d> world;
+  while (world.size() < 800) {
+    const double x = -30 + 60 * u01(rng);
+    if (std::abs(x) < 3) continue;  // the road
+    world.emplace_back(x, -6 + 7.5 * u01(rng), (140 + frames) * u01(rng));
+  }
+  std::vector<std::map<int, Eigen::Vector3d>> seen(frames);  // point -> z
+  for (int i = 0; i < frames; ++i) {
+    const SE3 T_c_w =
+        SE3(ExpSO3(Eigen::Vector3d(0, 0.05 * std::sin(0.1 * i), 0)), Eigen::Vector3d(0, 0, i))
+            .Inverse();
+    for (size_t j = 0; j < world.size(); ++j) {
+      const Eigen::Vector3d p = T_c_w * world[j];
+      if (p.z() < 3 || p.z() > 80) continue;
+      Eigen::Vector3d z = rig.Project(p);
+      if (!rig.left.InImage(Eigen::Vector2d(z.x(), z.z()))) continue;
+      z += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      z.y() += offset_px;
+      seen[i].emplace(static_cast<int>(j), z);
+    }
+  }
+  std::vector<StereoPointPairs> pairs;
+  for (int i = 1; i < frames; ++i) {
+    StereoPointPairs pair;
+    pair.frame = i;
+    for (const auto& [j, z2] : seen[i]) {
+      const auto before = seen[i - 1].find(j);
+      if (before == seen[i - 1].end()) continue;
+      pair.z1.push_back(before->second);
+      pair.z2.push_back(z2);
+    }
+    pairs.push_back(std::move(pair));
+  }
+  return pairs;
+}
+
+// The estimate is biased by the image noise, and no std covers it: at 0.3 px
+// on points tracked through a drive it comes out about 0.06 px high (seeds
+// 1-4), 3.6 times the std. The header cites this; a change to the cost that
+// removes the bias should change this test.
+TEST(StereoSelfCalibration, NoiseBiasesTheEstimateBeyondItsStd) {
+  const StereoRig rig = KittiLikeRig();
+  double error = 0, std_px = 0;
+  const int seeds = 4;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const DisparityOffsetEstimate e =
+        EstimateDisparityOffset(TrackedDrive(rig, 0.7, 0.3, 50, seed), rig, DisparityOffsetOptions());
+    ASSERT_TRUE(e.success) << e.reason;
+    error += (e.offset_px - 0.7) / seeds;
+    std_px += e.std_px / seeds;
+  }
+  std::cout << "[calibration bias] 0.3 px noise: mean error " << error << " px, mean std "
+            << std_px << " px\n";
+  EXPECT_GT(error, 0.03);
+  EXPECT_LT(error, 0.12);
+  EXPECT_GT(error, 2 * std_px);
 }
 
 TEST(StereoSelfCalibration, OutliersDoNotMoveTheEstimate) {

@@ -21,10 +21,11 @@
 // curvature's (independent residuals) and the sandwich's (how much the
 // pairs' slopes at the minimum scatter): on KITTI the second is 2-3 times
 // the first. Neither covers the estimate's bias from the image noise: with
-// points tracked through 50 frames (3-80 m away, 1 m a frame; a Monte-Carlo
-// run for a review, not one of the tests) it is +0.002, +0.025 and +0.061 px
-// at 0.1, 0.2 and 0.3 px of noise (about the noise squared), well above the
-// std at 0.3 px; the tests' independent pairs give 0.016 px low (below).
+// points tracked through 50 frames (3-80 m away, 1 m a frame) it is +0.002,
+// +0.025 and +0.061 px at 0.1, 0.2 and 0.3 px of noise (about the noise
+// squared; a Monte-Carlo over 16 seeds run for a review), well above the
+// std at 0.3 px (test NoiseBiasesTheEstimateBeyondItsStd: +0.058 against a
+// std of 0.016); the independent pairs of DrivePast give 0.016 px low.
 // A two-view bundle adjustment with the points as parameters was tried in
 // its place: as good in simulation, but on KITTI it put the offset 0.4 px
 // (01) and 0.19 px (06) below this one, far from what the ground-truth
