@@ -30,13 +30,6 @@ struct Case {
   std::string config;  // YAML
 };
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 double Metric(const Json& metrics, const std::string& path) {
   const Json* j = metrics.FindPath(path);
   return j && j->is_number() ? j->AsNumber() : -1;
@@ -101,13 +94,14 @@ std::vector<std::string> Run(bool quick) {
   std::vector<std::string> rows;
   for (size_t c = 0; c < cases.size(); ++c) {
     const auto [lo, hi] = std::minmax_element(fps[c].begin(), fps[c].end());
-    const double f = Median(fps[c]);
+    const double f = BenchMedian(fps[c]);
     std::printf("%-34s %7zu %9.1f %10.1f %5.1f-%-5.1f %s\n", cases[c].name.c_str(), frames[c], f,
-                Median(ms[c]), *lo, *hi, f >= 30 ? "met" : "not met");
+                BenchMedian(ms[c]), *lo, *hi, f >= 30 ? "met" : "not met");
     std::ostringstream json;
     json << "{\"case\": \"" << cases[c].name << "\", \"frames\": " << frames[c]
          << ", \"runs\": " << reps << ", \"fps_median\": " << f << ", \"fps_min\": " << *lo
-         << ", \"fps_max\": " << *hi << ", \"ms_per_frame_median\": " << Median(ms[c]) << "}";
+         << ", \"fps_max\": " << *hi << ", \"ms_per_frame_median\": " << BenchMedian(ms[c])
+         << "}";
     rows.push_back(json.str());
   }
   return rows;

@@ -55,13 +55,6 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 std::vector<SE3> Poses(const Trajectory& t) {
   std::vector<SE3> out;
   for (const auto& p : t) out.push_back(p.T_w_c);
@@ -110,7 +103,7 @@ Method RunOurs(const std::string& name, const RgbdGraphSlamOptions& options,
       m.ate_none_mm = ComputeAte(truth, est, Alignment::kNone).stats.rmse * 1e3;
     }
   }
-  m.ms_per_frame = Median(per_frame);
+  m.ms_per_frame = BenchMedian(per_frame);
   return m;
 }
 
@@ -152,7 +145,7 @@ Method RunOpenCv(const std::string& type, const DatasetCalibration& calibration,
       m.ate_none_mm = ComputeAte(truth, est, Alignment::kNone).stats.rmse * 1e3;
     }
   }
-  m.ms_per_frame = Median(per_frame);
+  m.ms_per_frame = BenchMedian(per_frame);
   if (!m.ok) m.note = "a frame failed (identity used)";
   return m;
 }
@@ -248,9 +241,9 @@ std::vector<std::string> RunTum(bool quick) {
     std::vector<double> v;
     for (const auto& pass : steps)
       for (size_t i = 1; i < pass.size(); ++i) v.push_back(pass[i].ms.*st.field);
-    print(st.name, Median(v), st.paper_ms);
+    print(st.name, BenchMedian(v), st.paper_ms);
   }
-  print("pose graph (optimisation)", Median(finish_ms), 100);
+  print("pose graph (optimisation)", BenchMedian(finish_ms), 100);
   std::printf("(the pose-graph optimisation here is the final one over 9 nodes; rgbd_loop times "
               "the loop-closure optimisations of a 300-node graph)\n");
 
@@ -281,11 +274,11 @@ std::vector<std::string> RunTum(bool quick) {
   }
   std::printf("Shi-Tomasi detector alone (median ms, corners a frame): ours %.2f (%zu), "
               "cv::goodFeaturesToTrack %.2f (%zu)\n",
-              Median(ours_ms), ours_n / ours_ms.size(), Median(opencv_ms),
+              BenchMedian(ours_ms), ours_n / ours_ms.size(), BenchMedian(opencv_ms),
               opencv_n / opencv_ms.size());
   std::ostringstream j;
-  j << "{\"benchmark\": \"shi_tomasi_detector\", \"ours_ms\": " << Median(ours_ms)
-    << ", \"opencv_ms\": " << Median(opencv_ms) << "}";
+  j << "{\"benchmark\": \"shi_tomasi_detector\", \"ours_ms\": " << BenchMedian(ours_ms)
+    << ", \"opencv_ms\": " << BenchMedian(opencv_ms) << "}";
   rows.push_back(j.str());
   return rows;
 }
@@ -381,7 +374,7 @@ std::vector<std::string> RunLoop(bool quick) {
     r.graph_se3 = ComputeAte(truth, est, Alignment::kSE3).stats.rmse * 100;
     r.graph_none = ComputeAte(truth, est, Alignment::kNone).stats.rmse * 100;
     r.ms_per_frame = slam_ms / truth.size();
-    r.optimize_ms = Median(opt_ms);
+    r.optimize_ms = BenchMedian(opt_ms);
     r.graph_ms_per_frame = (graph_ms + fin.time_ms) / truth.size();
     if (k == 0) {
       Trajectory gt;

@@ -1,6 +1,7 @@
 // `rsslam bench [NAME] [--quick] [--json FILE]`: lists the registered
 // benchmarks (no NAME) or runs one, which prints its table; --json writes its
 // rows as a JSON list.
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -58,6 +59,13 @@ std::filesystem::path BenchSharedData(const std::string& holding) {
                      "shared data folder not found (set RSSLAM_SHARED_DATA to the folder holding " +
                          holding + ")");
   return p;
+}
+
+double BenchMedian(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 }  // namespace rsslam::app

@@ -36,4 +36,8 @@ bool RegisterBenchmark(Benchmark benchmark);
 // `holding` (e.g. "tum_rgbd/").
 std::filesystem::path BenchSharedData(const std::string& holding);
 
+// The median of a benchmark's repetitions (the mean of the middle two for an
+// even count); 0 for none.
+double BenchMedian(std::vector<double> values);
+
 }  // namespace rsslam::app
