@@ -8,6 +8,9 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <string>
+#include <unordered_map>
+#include <utility>
 
 #include "noisy_odometry_proposal.h"
 #include "rsslam/core/errors.h"
@@ -28,7 +31,8 @@ struct Scenario {
   SensorModel sensor;
 };
 
-Scenario MakeStereoScenario(int frames, double outlier_ratio, int max_features, uint64_t seed) {
+Scenario MakeScenario(SensorKind kind, int frames, double outlier_ratio, int max_features,
+                      uint64_t seed, OutlierKind outlier_kind = OutlierKind::kMismatch) {
   TrajectoryOptions traj;
   traj.profile = TrajectoryProfile::kSmooth;
   traj.rate_hz = 20.0;
@@ -39,21 +43,26 @@ Scenario MakeStereoScenario(int frames, double outlier_ratio, int max_features, 
   s.truth = ContinuousTrajectory(traj).Sample();
   s.truth.resize(frames);
   FeatureSimOptions fo;
-  fo.sensor = SensorKind::kStereo;
+  fo.sensor = kind;
   fo.num_points = 6000;
   fo.layout = PointLayout::kFrustum;
   fo.max_depth = 15.0;
   fo.max_features_per_frame = max_features;
   fo.outlier_ratio = outlier_ratio;
+  fo.outlier_kind = outlier_kind;
   fo.pixel_sigma = 1.0;
   fo.seed = seed + 100;
   s.sim = std::make_unique<FeatureSimulator>(fo, s.truth);
-  s.sensor.kind = SensorKind::kStereo;
+  s.sensor.kind = kind;
   s.sensor.camera = fo.camera;
-  s.sensor.baseline = fo.baseline;
+  if (kind == SensorKind::kStereo) s.sensor.baseline = fo.baseline;
   s.sensor.min_depth = fo.min_depth;
   s.sensor.max_depth = fo.max_depth;
   return s;
+}
+
+Scenario MakeStereoScenario(int frames, double outlier_ratio, int max_features, uint64_t seed) {
+  return MakeScenario(SensorKind::kStereo, frames, outlier_ratio, max_features, seed);
 }
 
 double PathLength(const Trajectory& t) {
@@ -254,9 +263,10 @@ TEST(FastSlam, BitIdenticalForOneAndTwoThreads) {
   for (size_t i = 0; i < p1.size(); ++i) {
     EXPECT_TRUE(SameBits(p1[i].T_w_c, p2[i].T_w_c)) << "particle " << i;
     EXPECT_TRUE(SameBits(p1[i].log_weight, p2[i].log_weight)) << "particle " << i;
-    ASSERT_EQ(p1[i].map.Keys(), p2[i].map.Keys());
-    p1[i].map.ForEach([&](int64_t id, const Landmark& l) {
-      const Landmark* o = p2[i].map.Find(id);
+    const LandmarkMap m1 = ParticleLandmarks(p1[i]).ToMap(), m2 = ParticleLandmarks(p2[i]).ToMap();
+    ASSERT_EQ(m1.Keys(), m2.Keys());
+    m1.ForEach([&](int64_t id, const Landmark& l) {
+      const Landmark* o = m2.Find(id);
       ASSERT_NE(o, nullptr);
       EXPECT_EQ(std::memcmp(l.x.data(), o->x.data(), 3 * sizeof(double)), 0);
       EXPECT_EQ(std::memcmp(l.P.data(), o->P.data(), 9 * sizeof(double)), 0);
@@ -269,6 +279,115 @@ TEST(FastSlam, BitIdenticalForOneAndTwoThreads) {
 // One grossly wrong measurement: with the capped likelihood every particle
 // pays at most gate/2 for it and the weights stay spread; with the cap off
 // (a huge gate) the outlier alone decides the weights.
+// A track no particle has seen becomes a first sighting, held once for all
+// particles until one needs its landmark in its map (particle.h); the filter
+// must give the same bits as creating the landmark in every map at once.
+// Only tracks whose id is above every earlier id become first sightings, so
+// the same frames with the ids in order of first appearance (nearly all
+// first sightings) and negated (nearly all created in every map) compare
+// the two.
+struct IdOrderRun {
+  std::vector<StepSummary> steps;
+  std::vector<LandmarkMap> maps;  // per particle, ids made positive
+  int first_sightings_held = 0;   // by the best particle at the end
+};
+
+IdOrderRun RunWithIdOrder(SensorKind kind, bool fastslam2, int sign) {
+  // Fresh-track outliers: tracks seen once, most of them deleted while
+  // first sightings, the rest leaving the window as one.
+  Scenario sc = MakeScenario(kind, 30, 0.2, 80, 5, OutlierKind::kFreshTrack);
+  FastSlamOptions options;
+  options.num_particles = 20;
+  options.num_threads = 2;
+  options.seed = 4;
+  options.resampling.ess_threshold = 0.9;
+  options.far_points_inverse_depth = kind == SensorKind::kStereo;
+  options.linearity_threshold = 0.4;  // both XYZ and inverse-depth stereo points
+  std::shared_ptr<Proposal> proposal;
+  if (fastslam2) {  // reads the particles' landmarks
+    proposal = std::make_shared<FastSlam2Proposal>(
+        FastSlam2Options(), rsslam::testing::NoisyOdometryPrior(sc.truth, 0.01, 0.002));
+  } else {
+    proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01, 0.003);
+  }
+  FastSlam slam(options, sc.sensor, proposal);
+  slam.Initialize(sc.truth[0].T_w_c);
+  std::unordered_map<int64_t, std::pair<int64_t, int>> ids;  // track -> (id, first frame)
+  IdOrderRun run;
+  for (int i = 0; i < 30; ++i) {
+    FrameMeasurements f = sc.sim->Frame(i);
+    std::vector<Feature> kept;
+    for (Feature& feat : f.features) {
+      const auto it =
+          ids.emplace(feat.track_id, std::pair{static_cast<int64_t>(ids.size()) + 1, i}).first;
+      const auto [id, first] = it->second;
+      // Every 7th track hides for 6 frames after its first: deleted in view
+      // as a first sighting, then seen again (and made anew).
+      if (id % 7 == 0 && i > first && i <= first + 6) continue;
+      // Every 5th is seen again without a right-image match (no measurement).
+      if (id % 5 == 0 && i == first + 1) {
+        feat.u_right = Feature::kNone;
+        feat.p_c.reset();
+      }
+      feat.track_id = sign * id;
+      kept.push_back(feat);
+    }
+    f.features = std::move(kept);
+    run.steps.push_back(slam.Step(f, sc.truth[i].T_w_c));
+  }
+  for (int i = 0; i < options.num_particles; ++i) {
+    LandmarkMap positive;
+    slam.MapOf(i).ForEach([&](int64_t id, const Landmark& l) { positive.Set(sign * id, l); });
+    run.maps.push_back(positive);
+  }
+  run.first_sightings_held = slam.particles()[slam.best_particle()].num_first_sightings;
+  return run;
+}
+
+TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
+  for (const auto& [kind, fastslam2] : {std::pair{SensorKind::kStereo, false},
+                                        std::pair{SensorKind::kStereo, true},
+                                        std::pair{SensorKind::kMono, false}}) {
+    SCOPED_TRACE(std::string(kind == SensorKind::kMono ? "mono" : "stereo") +
+                 (fastslam2 ? " fastslam2" : " odometry"));
+    const IdOrderRun lazy = RunWithIdOrder(kind, fastslam2, +1);
+    const IdOrderRun eager = RunWithIdOrder(kind, fastslam2, -1);
+    // The comparison means something: one run held first sightings, the
+    // other (after its first frame) none, and landmarks were deleted.
+    EXPECT_GT(lazy.first_sightings_held, 0);
+    EXPECT_EQ(eager.first_sightings_held, 0);
+    int deleted = 0, resampled = 0;
+    ASSERT_EQ(lazy.steps.size(), eager.steps.size());
+    for (size_t k = 0; k < lazy.steps.size(); ++k) {
+      const StepSummary &a = lazy.steps[k], &b = eager.steps[k];
+      EXPECT_TRUE(SameBits(a.T_w_c_mean, b.T_w_c_mean)) << "step " << k;
+      EXPECT_TRUE(SameBits(a.ess, b.ess)) << "step " << k;
+      EXPECT_EQ(a.landmarks, b.landmarks) << "step " << k;
+      EXPECT_EQ(a.mean_landmarks, b.mean_landmarks) << "step " << k;
+      EXPECT_EQ(a.new_landmarks, b.new_landmarks) << "step " << k;
+      EXPECT_EQ(a.deleted_landmarks, b.deleted_landmarks) << "step " << k;
+      EXPECT_EQ(a.associated, b.associated) << "step " << k;
+      deleted += a.deleted_landmarks;
+      resampled += a.resampled;
+    }
+    EXPECT_GT(deleted, 0);
+    EXPECT_GT(resampled, 0);
+    ASSERT_EQ(lazy.maps.size(), eager.maps.size());
+    for (size_t i = 0; i < lazy.maps.size(); ++i) {
+      ASSERT_EQ(lazy.maps[i].Keys(), eager.maps[i].Keys()) << "particle " << i;
+      lazy.maps[i].ForEach([&](int64_t id, const Landmark& l) {
+        const Landmark& o = *eager.maps[i].Find(id);
+        EXPECT_EQ(std::memcmp(l.x.data(), o.x.data(), 3 * sizeof(double)), 0);
+        EXPECT_EQ(std::memcmp(l.P.data(), o.P.data(), 9 * sizeof(double)), 0);
+        EXPECT_EQ(l.num_observed, o.num_observed);
+        EXPECT_EQ(l.num_predicted, o.num_predicted);
+        EXPECT_EQ(l.first_frame, o.first_frame);
+        EXPECT_EQ(l.last_observed_frame, o.last_observed_frame);
+      });
+    }
+  }
+}
+
 TEST(FastSlam, RobustLikelihoodKeepsParticlesAliveWithOneHugeOutlier) {
   auto ess_after_outlier = [](double gate) {
     Scenario sc = MakeStereoScenario(12, 0.0, 40, 5);
@@ -337,7 +456,7 @@ TEST(FastSlam, ReassociateMapsANewTrackToAnOldLandmark) {
   EXPECT_TRUE(slam->BestMap().Contains(1000000));
   slam->Reassociate(1000000, old_id);
   EXPECT_EQ(slam->LandmarkIdOf(1000000), old_id);
-  for (const Particle& p : slam->particles()) EXPECT_FALSE(p.map.Contains(1000000));
+  for (const Particle& p : slam->particles()) EXPECT_FALSE(ParticleLandmarks(p).Contains(1000000));
   FrameMeasurements g = sc.sim->Frame(4);
   for (Feature& feat : g.features)
     if (feat.track_id == old_id) feat.track_id = 1000000;
@@ -360,10 +479,58 @@ TEST(FastSlam, TwoFeaturesOfOneLandmarkInAFrameBothUpdateIt) {
   slam->Reassociate(2000000, twin.track_id);
   slam->Step(f);
   for (const Particle& p : slam->particles()) {
-    const Landmark* l = p.map.Find(twin.track_id);
+    ParticleLandmarks landmarks(p);
+    const Landmark* l = landmarks.Find(twin.track_id);
     ASSERT_NE(l, nullptr);
     EXPECT_EQ(l->num_observed, before.num_observed + 2);
     EXPECT_EQ(l->num_predicted, before.num_predicted + 2);
+  }
+}
+
+// Loop closure may hand a track a landmark that is still a first sighting:
+// it enters every map then, so that two features of the next frame update
+// one map entry in turn.
+TEST(FastSlam, ReassociatingOntoAFirstSightingPutsItIntoEveryMap) {
+  Scenario sc = MakeStereoScenario(6, 0.0, 60, 7);
+  const auto slam = StereoSlamAfter(sc, 4, 2);
+  // A point's track restarts at frame 2 under a new id, above every id so
+  // far: a first sighting.
+  FrameMeasurements f = sc.sim->Frame(2);
+  Feature fresh = f.features.front();
+  const int64_t point_track = fresh.track_id;
+  f.features.erase(f.features.begin());
+  fresh.track_id = 3000000;
+  f.features.push_back(fresh);
+  slam->Step(f);
+  std::vector<int> held;
+  for (const Particle& p : slam->particles()) {
+    EXPECT_FALSE(p.map.Contains(fresh.track_id));
+    EXPECT_TRUE(ParticleLandmarks(p).Contains(fresh.track_id));
+    held.push_back(p.num_first_sightings);
+  }
+  slam->Reassociate(4000000, fresh.track_id);
+  for (size_t i = 0; i < slam->particles().size(); ++i) {
+    const Particle& p = slam->particles()[i];
+    EXPECT_TRUE(p.map.Contains(fresh.track_id));
+    EXPECT_EQ(p.num_first_sightings, held[i] - 1);
+    EXPECT_EQ(ParticleLandmarks(p).size(), slam->MapOf(static_cast<int>(i)).size());
+  }
+  // Frame 3 sees the point twice, under both new tracks.
+  FrameMeasurements g = sc.sim->Frame(3);
+  const auto it = std::find_if(g.features.begin(), g.features.end(),
+                               [&](const Feature& x) { return x.track_id == point_track; });
+  ASSERT_NE(it, g.features.end());
+  Feature seen = *it;
+  g.features.erase(it);
+  seen.track_id = 3000000;
+  g.features.push_back(seen);
+  seen.track_id = 4000000;
+  g.features.push_back(seen);
+  slam->Step(g);
+  for (const Particle& p : slam->particles()) {
+    const Landmark* l = p.map.Find(fresh.track_id);
+    ASSERT_NE(l, nullptr);
+    EXPECT_EQ(l->num_observed, 3);
   }
 }
 
@@ -452,7 +619,8 @@ TEST(FastSlam, FramesInViewButUnobservedCountOnceEachInsideTheWindow) {
   // Predicted: 2 (frames 0, 1) + 3 (2-4) + 2 (5) + 3 (6-8) + 2 (10, 11).
   // Observed: 0, 1, twice in 5, 10, 11.
   for (const Particle& p : slam.particles()) {
-    const Landmark* l = p.map.Find(id);
+    ParticleLandmarks landmarks(p);
+    const Landmark* l = landmarks.Find(id);
     ASSERT_NE(l, nullptr);
     EXPECT_EQ(l->num_predicted, 12);
     EXPECT_EQ(l->num_observed, 6);
@@ -512,8 +680,9 @@ TEST(FastSlam, FarStereoPointsStartInInverseDepth) {
   const FrameMeasurements frame = sc.sim->Frame(0);
   slam.Step(frame);
   int xyz = 0, inverse_depth = 0;
+  const LandmarkMap map = slam.BestMap();  // a copy: Find's pointers live as long
   for (const Feature& f : frame.features) {
-    const Landmark* l = slam.BestMap().Find(f.track_id);
+    const Landmark* l = map.Find(f.track_id);
     ASSERT_NE(l, nullptr);
     ASSERT_TRUE(f.p_c.has_value());
     const bool far = LinearityIndexOfPoint(*f.p_c, f.cov_p_c) >= options.linearity_threshold;

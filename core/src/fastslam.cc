@@ -18,34 +18,6 @@
 namespace rsslam {
 
 // ---------------------------------------------------------------------------
-// Particle history.
-
-PoseHistory::~PoseHistory() {
-  // Unlink the chain iteratively: the default recursive destruction of a
-  // long unshared list would use one stack frame per pose.
-  std::shared_ptr<const PoseHistory> p = std::move(parent);
-  while (p && p.use_count() == 1) {
-    // Sole owner: nobody else can reach *p, and it was created non-const
-    // (ExtendHistory), so taking its parent is safe.
-    std::shared_ptr<const PoseHistory> next = std::move(const_cast<PoseHistory&>(*p).parent);
-    p = std::move(next);
-  }
-}
-
-std::shared_ptr<const PoseHistory> ExtendHistory(std::shared_ptr<const PoseHistory> parent,
-                                                 int frame_index, double timestamp,
-                                                 const SE3& T_w_c) {
-  return std::make_shared<PoseHistory>(frame_index, timestamp, T_w_c, std::move(parent));
-}
-
-Trajectory HistoryToTrajectory(const PoseHistory* newest) {
-  Trajectory out;
-  for (const PoseHistory* p = newest; p; p = p->parent.get()) out.push_back({p->timestamp, p->T_w_c});
-  std::reverse(out.begin(), out.end());
-  return out;
-}
-
-// ---------------------------------------------------------------------------
 // Names and options.
 
 const char* ToString(Weighting weighting) {
@@ -173,6 +145,16 @@ struct FastSlam::FrameAssociation {
   bool batch_updates = true;
   // Recently seen landmarks without a feature this frame, ascending.
   std::vector<int64_t> unobserved_active;
+  // First sightings (particle.h), the same for every particle:
+  //  - per feature, the sighting it sees again, in the last step's table,
+  //    or nullptr; and whether it is a new one (in `sightings`);
+  //  - per unobserved_active id, its sighting in this step's table or nullptr;
+  //  - this step's table.
+  std::vector<const FirstSighting*> seen_again;
+  std::vector<char> new_sighting;
+  int num_new_sightings = 0;
+  std::vector<const FirstSighting*> unobserved_sightings;
+  std::shared_ptr<const FirstSightings> sightings;
 };
 
 struct FastSlam::ParticleResult {
@@ -225,6 +207,9 @@ void FastSlam::Initialize(const SE3& T_w_c0, const LandmarkMap& prior_map) {
   }
   track_to_landmark_.clear();
   last_seen_frame_.clear();
+  first_sightings_.reset();
+  max_landmark_id_ = std::numeric_limits<int64_t>::min();
+  prior_map.ForEach([&](int64_t id, const Landmark&) { max_landmark_id_ = std::max(max_landmark_id_, id); });
   previous_frame_.reset();
   best_ = 0;
   step_ = 0;
@@ -239,7 +224,11 @@ int64_t FastSlam::LandmarkIdOf(int64_t track_id) const {
 void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
   const int64_t previous = LandmarkIdOf(track_id);
   track_to_landmark_[track_id] = landmark_id;
+  // Two features of a frame may now update one landmark: it must be a map
+  // entry the first of them can change for the second (UpdateParticle).
+  MaterialiseFirstSighting(landmark_id);
   if (previous != landmark_id) {
+    MaterialiseFirstSighting(previous);
     for (Particle& p : particles_) {
       p.map.Erase(previous);
       if (!p.unobserved) continue;
@@ -251,6 +240,121 @@ void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
     }
     last_seen_frame_.erase(previous);
   }
+}
+
+void FastSlam::MaterialiseFirstSighting(int64_t id) {
+  if (!first_sightings_ || !first_sightings_->Find(id)) return;
+  for (Particle& p : particles_) {
+    ParticleLandmarks landmarks(p);
+    const Landmark* made = p.map.Contains(id) ? nullptr : landmarks.Find(id);
+    if (!made) continue;
+    p.map.Set(id, *made);
+    --p.num_first_sightings;
+    if (!p.unobserved) continue;
+    // Its list entry (if any) now refers to the map value; the count of
+    // frames predicted since stays in the list, as for any map landmark.
+    auto list = std::make_shared<std::vector<UnobservedLandmark>>(*p.unobserved);
+    for (UnobservedLandmark& e : *list)
+      if (e.id == id) {
+        e.first_sighting = nullptr;
+        e.landmark = p.map.Find(id);
+      }
+    p.unobserved = std::move(list);
+  }
+  auto table = std::make_shared<FirstSightings>(*first_sightings_);
+  table->sorted.erase(std::remove_if(table->sorted.begin(), table->sorted.end(),
+                                     [&](const auto& s) { return s->id == id; }),
+                      table->sorted.end());
+  first_sightings_ = table;
+  for (Particle& p : particles_) p.first_sightings = table;
+}
+
+bool FastSlam::SightingOf(const Feature& f, const Eigen::Vector3d& z, const FrameMeasurements& frame,
+                          FirstSighting* s) const {
+  s->step = step_;
+  s->frame_index = frame.frame_index;
+  if (sensor_.kind == SensorKind::kMono) {
+    s->parameterisation = FirstSighting::Parameterisation::kInverseDepthFromPixel;
+    s->uv = f.uv;
+    s->pixel_sigma = frame.pixel_sigma;
+    return true;
+  }
+  Eigen::Vector3d p_c;
+  Eigen::Matrix3d cov = f.cov_p_c;
+  if (f.p_c && cov.allFinite() && cov.trace() > 0) {
+    p_c = *f.p_c;
+  } else {
+    // Triangulate / back-project the measurement and propagate its noise.
+    Eigen::Matrix3d J;
+    if (sensor_.kind == SensorKind::kStereo) {
+      if (!(z.x() - z.y() > 0)) return false;
+      StereoRig rig{sensor_.camera, sensor_.baseline};
+      p_c = rig.Triangulate(z, &J);
+    } else {
+      if (!(z.z() > 0)) return false;
+      p_c = sensor_.camera.Backproject(z.head<2>(), z.z(), &J);
+    }
+    cov = J * sensor_.Noise(z, frame.pixel_sigma) * J.transpose();
+  }
+  if (!(p_c.z() > 0)) return false;
+  // The parameterisation by Civera's linearity index, as for converting
+  // monocular points: far points start in inverse depth.
+  s->parameterisation = options_.far_points_inverse_depth &&
+                                LinearityIndexOfPoint(p_c, cov) >= options_.linearity_threshold
+                            ? FirstSighting::Parameterisation::kInverseDepthFromPoint
+                            : FirstSighting::Parameterisation::kXyz;
+  s->p_c = p_c;
+  s->cov_p_c = cov;
+  return true;
+}
+
+void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssociation* a) {
+  const size_t n = frame.features.size();
+  a->seen_again.assign(n, nullptr);
+  a->new_sighting.assign(n, 0);
+  auto table = std::make_shared<FirstSightings>();
+  table->step = step_;
+  const PinholeCamera& c = sensor_.camera;
+  table->fx = c.fx;
+  table->fy = c.fy;
+  table->cx = c.cx;
+  table->cy = c.cy;
+  table->rho0 = options_.inverse_depth_rho0;
+  table->sigma_rho = options_.inverse_depth_sigma;
+  // Kept: the last table's sightings still unobserved inside the window. The
+  // others were seen this frame or leave the window, and every particle
+  // holding one puts its landmark into its map this step.
+  if (first_sightings_) {
+    const std::vector<int64_t>& active = a->unobserved_active;
+    for (const auto& sp : first_sightings_->sorted)
+      if (std::binary_search(active.begin(), active.end(), sp->id)) table->sorted.push_back(sp);
+    for (size_t k = 0; k < n; ++k) a->seen_again[k] = first_sightings_->Find(a->landmark_ids[k]);
+  }
+  // New: ids above every id measured before, unless two features share one
+  // (then the first must create what the second updates).
+  int64_t max_id = max_landmark_id_;
+  std::vector<std::shared_ptr<const FirstSighting>> created;
+  for (size_t k = 0; k < n; ++k) {
+    const int64_t id = a->landmark_ids[k];
+    Eigen::Vector3d z;
+    if (!sensor_.MeasurementOf(frame.features[k], &z)) continue;
+    max_id = std::max(max_id, id);
+    if (!a->batch_updates || id <= max_landmark_id_) continue;
+    auto s = std::make_shared<FirstSighting>();
+    s->id = id;
+    if (!SightingOf(frame.features[k], z, frame, s.get())) continue;
+    a->new_sighting[k] = 1;
+    created.push_back(std::move(s));
+  }
+  max_landmark_id_ = max_id;
+  // Every new id is above every kept one: appending keeps the table sorted.
+  std::sort(created.begin(), created.end(), [](const auto& x, const auto& y) { return x->id < y->id; });
+  a->num_new_sightings = static_cast<int>(created.size());
+  table->sorted.insert(table->sorted.end(), created.begin(), created.end());
+  a->unobserved_sightings.assign(a->unobserved_active.size(), nullptr);
+  for (size_t j = 0; j < a->unobserved_active.size(); ++j)
+    a->unobserved_sightings[j] = table->Find(a->unobserved_active[j]);
+  a->sightings = std::move(table);
 }
 
 void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
@@ -282,7 +386,20 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     else if (dt > 0) particle.velocity = (T_prev.Inverse() * T_w_c).Log() / dt;
     particle.T_w_c = T_w_c;
   }
-  particle.history = ExtendHistory(particle.history, frame.frame_index, frame.timestamp, T_w_c);
+  particle.history = ExtendHistory(particle.history, step_, frame.frame_index, frame.timestamp, T_w_c);
+  // The landmark of a first sighting for this particle: made from its pose
+  // at the sighting's step (at most active_window + 1 steps back).
+  const FirstSightings& sightings = *association.sightings;
+  std::vector<const SE3*> recent_poses;
+  for (const PoseHistory* h = particle.history.get();
+       h && static_cast<int>(recent_poses.size()) < options_.active_window + 2; h = h->parent.get())
+    recent_poses.push_back(&h->T_w_c);
+  auto make_landmark = [&](const FirstSighting& sighting, bool with_covariance = true) {
+    const size_t back = static_cast<size_t>(step_ - sighting.step);
+    const SE3* pose = back < recent_poses.size() ? recent_poses[back]
+                                                 : PoseAtStep(particle.history.get(), sighting.step);
+    return sightings.MakeLandmark(sighting, *pose, with_covariance);
+  };
 
   const int dim = sensor_.Dim();
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
@@ -330,49 +447,46 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     return static_cast<int>(it->predicted_since_seen);
   };
 
+  // The entry of `before` for id, or nullptr.
+  auto find_before = [&](int64_t id) -> const UnobservedLandmark* {
+    const auto it = std::lower_bound(before.begin(), before.end(), id,
+                                     [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
+    return it != before.end() && it->id == id ? &*it : nullptr;
+  };
+
   for (size_t k = 0; k < frame.features.size(); ++k) {
     const Feature& f = frame.features[k];
+    if (association.new_sighting[k]) {
+      ++result->created;  // once for all particles (UpdateFirstSightings)
+      continue;
+    }
     Eigen::Vector3d z;
-    if (!sensor_.MeasurementOf(f, &z)) continue;
+    const bool measured = sensor_.MeasurementOf(f, &z);
     const int64_t id = association.landmark_ids[k];
     const Landmark* existing = map.Find(id);
-    if (!existing) {
-      Landmark l;
-      if (sensor_.kind == SensorKind::kMono) {
-        const PinholeCamera& c = sensor_.camera;
-        l = MakeInverseDepthLandmark(T_w_c, f.uv, c.fx, c.fy, c.cx, c.cy, frame.pixel_sigma,
-                                     options_.inverse_depth_rho0, options_.inverse_depth_sigma);
-      } else {
-        Eigen::Vector3d p_c;
-        Eigen::Matrix3d cov = f.cov_p_c;
-        if (f.p_c && cov.allFinite() && cov.trace() > 0) {
-          p_c = *f.p_c;
-        } else {
-          // Triangulate / back-project the measurement and propagate its noise.
-          Eigen::Matrix3d J;
-          if (sensor_.kind == SensorKind::kStereo) {
-            if (!(z.x() - z.y() > 0)) continue;
-            StereoRig rig{sensor_.camera, sensor_.baseline};
-            p_c = rig.Triangulate(z, &J);
-          } else {
-            if (!(z.z() > 0)) continue;
-            p_c = sensor_.camera.Backproject(z.head<2>(), z.z(), &J);
-          }
-          cov = J * sensor_.Noise(z, frame.pixel_sigma) * J.transpose();
-        }
-        if (!(p_c.z() > 0)) continue;
-        // The parameterisation by Civera's linearity index, as for converting
-        // monocular points: far points start in inverse depth.
-        l = options_.far_points_inverse_depth &&
-                    LinearityIndexOfPoint(p_c, cov) >= options_.linearity_threshold
-                ? MakeInverseDepthLandmarkFromPoint(T_w_c, p_c, cov)
-                : MakeXyzLandmark(T_w_c, p_c, cov);
+    Landmark held;  // the landmark of a first sighting this particle holds
+    if (!existing && association.seen_again[k]) {
+      // Held unless deleted while unobserved (sightings made last step are
+      // not in the list: they were seen then).
+      const UnobservedLandmark* e = find_before(id);
+      if (!e || e->first_sighting) {
+        held = make_landmark(*association.seen_again[k]);
+        existing = &held;
       }
-      l.first_frame = frame.frame_index;
-      l.last_observed_frame = frame.frame_index;
-      l.num_observed = 1;
-      l.num_predicted = 1;
-      store(id, std::move(l));
+    }
+    if (!measured) {
+      // No measurement, but seen: a held first sighting enters the map now,
+      // like every sighting seen again (its unobserved count with it).
+      if (existing == &held) {
+        held.num_predicted += take_unobserved_count(id);
+        store(id, std::move(held));
+      }
+      continue;
+    }
+    if (!existing) {
+      FirstSighting sighting;
+      if (!SightingOf(f, z, frame, &sighting)) continue;
+      store(id, sightings.MakeLandmark(sighting, T_w_c));
       ++result->created;
       continue;
     }
@@ -418,35 +532,58 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   size_t b = 0;
   auto leave = [&](size_t k) {  // seen this frame, or out of the window
     const UnobservedLandmark& e = before[k];
-    if (!e.landmark || e.predicted_since_seen == 0 || count_taken[k]) return;
+    if (count_taken[k]) return;
+    if (e.first_sighting) {  // into the map
+      Landmark l = make_landmark(*e.first_sighting);
+      l.num_predicted += e.predicted_since_seen;
+      store(e.id, std::move(l));
+      return;
+    }
+    if (!e.landmark || e.predicted_since_seen == 0) return;
     Landmark l = *e.landmark;
     l.num_predicted += e.predicted_since_seen;
     store(e.id, std::move(l));
   };
-  for (int64_t id : active) {
+  for (size_t j = 0; j < active.size(); ++j) {
+    const int64_t id = active[j];
     for (; b < before.size() && before[b].id < id; ++b) leave(b);
     if (b < before.size() && before[b].id == id) {
       unobserved->push_back(before[b++]);
+    } else if (const FirstSighting* s = association.unobserved_sightings[j]) {
+      // Made last step, unobserved now: no particle has deleted it yet.
+      unobserved->push_back(UnobservedLandmark{id, nullptr, s, 0});
     } else {
       lookup_at.push_back(unobserved->size());
       lookup_ids.push_back(id);
-      unobserved->push_back(UnobservedLandmark{id, nullptr, 0});
+      unobserved->push_back(UnobservedLandmark{id, nullptr, nullptr, 0});
     }
   }
   for (; b < before.size(); ++b) leave(b);
   std::vector<const Landmark*> found;
   map.FindSorted(lookup_ids, &found);
   for (size_t j = 0; j < found.size(); ++j) (*unobserved)[lookup_at[j]].landmark = found[j];
+  int held_sightings = association.num_new_sightings;
   for (UnobservedLandmark& e : *unobserved) {
-    if (!e.landmark || !PredictedVisible(sensor_, *e.landmark, T_w_c)) continue;
-    ++e.predicted_since_seen;
-    if (poorly_observed(e.landmark->num_observed,
-                        e.landmark->num_predicted + e.predicted_since_seen)) {
-      erase(e.id);
-      e.landmark = nullptr;
+    Landmark held;
+    const Landmark* l = e.landmark;
+    if (e.first_sighting) {
+      held = make_landmark(*e.first_sighting, /*with_covariance=*/false);  // for the point
+      l = &held;
     }
+    if (l && PredictedVisible(sensor_, *l, T_w_c)) {
+      ++e.predicted_since_seen;
+      if (poorly_observed(l->num_observed, l->num_predicted + e.predicted_since_seen)) {
+        if (e.first_sighting) ++result->deleted;  // in no map: nothing to erase
+        else erase(e.id);
+        e.landmark = nullptr;
+        e.first_sighting = nullptr;
+      }
+    }
+    held_sightings += e.first_sighting ? 1 : 0;
   }
   particle.unobserved = std::move(unobserved);
+  particle.first_sightings = association.sightings;
+  particle.num_first_sightings = held_sightings;
   std::sort(pending.begin(), pending.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   map.SetSorted(pending);
@@ -489,6 +626,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     std::sort(unobserved_active.begin(), unobserved_active.end());
     for (int64_t id : landmark_ids) last_seen_frame_[id] = step_;
   }
+  UpdateFirstSightings(frame, &association);
 
   ProposalContext context;
   const Particle best_snapshot = particles_[best_];  // two pointer copies; read by Sample()
@@ -523,6 +661,8 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
       particles_[i].unobserved = particles_[0].unobserved;
+      particles_[i].first_sightings = particles_[0].first_sightings;
+      particles_[i].num_first_sightings = particles_[0].num_first_sightings;
       results[i] = results[0];
     }
   } else {
@@ -530,6 +670,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
       UpdateParticle(i, context, frame, association, first, &results[i]);
     });
   }
+  first_sightings_ = association.sightings;
   const auto t2 = std::chrono::steady_clock::now();
 
   // Weights.
@@ -558,13 +699,13 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   double landmark_sum = 0;
   for (int i = 0; i < n; ++i) {
     poses[i] = particles_[i].T_w_c;
-    landmark_sum += static_cast<double>(particles_[i].map.size());
+    landmark_sum += static_cast<double>(ParticleLandmarks(particles_[i]).size());
   }
   T_w_c_mean_ = AveragePoses(poses, w);
   summary.T_w_c_mean = T_w_c_mean_;
   summary.T_w_c_best = particles_[best_].T_w_c;
   summary.best_particle = best_;
-  summary.landmarks = static_cast<int>(particles_[best_].map.size());
+  summary.landmarks = static_cast<int>(ParticleLandmarks(particles_[best_]).size());
   summary.mean_landmarks = landmark_sum / n;
   summary.associated = results[best_].associated;
   summary.gated = results[best_].gated;
@@ -618,6 +759,10 @@ SE3 FastSlam::MeanPose() const { return T_w_c_mean_; }
 
 Trajectory FastSlam::BestTrajectory() const {
   return HistoryToTrajectory(particles_[best_].history.get());
+}
+
+LandmarkMap FastSlam::MapOf(int particle) const {
+  return ParticleLandmarks(particles_.at(static_cast<size_t>(particle))).ToMap();
 }
 
 LandmarkMap::MemoryUsage FastSlam::MapMemory() const {

@@ -108,8 +108,9 @@ void LoopClosureProposal::Prepare(const ProposalContext& context) {
 PoseSample LoopClosureProposal::Sample(const ParticleView& view, CounterRng& rng) const {
   if (static_cast<int>(anchors_.size()) >= options_.min_aligned) {
     std::vector<Eigen::Vector3d> p_w, p_c, z;
+    ParticleLandmarks landmarks(*view.particle);
     for (const Anchor& a : anchors_) {
-      const Landmark* l = view.particle->map.Find(a.landmark);
+      const Landmark* l = landmarks.Find(a.landmark);
       if (!l || (l->kind == LandmarkKind::kInverseDepth && !(l->x.z() > 0))) continue;
       p_w.push_back(l->PointWorld());
       p_c.push_back(a.p_c);

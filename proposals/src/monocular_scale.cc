@@ -71,8 +71,9 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
     double s, var_angle, var_depth;
   };
   std::vector<Sample> samples;
+  ParticleLandmarks landmarks(particle);
   for (size_t k = 0; k < rays.landmark_ids.size(); ++k) {
-    const Landmark* l = particle.map.Find(rays.landmark_ids[k]);
+    const Landmark* l = landmarks.Find(rays.landmark_ids[k]);
     if (!l) continue;
     double relative_sigma;
     if (l->kind == LandmarkKind::kInverseDepth) {

@@ -226,8 +226,9 @@ SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const Gau
   const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
   std::vector<PoseMeasurement> measurements;
   measurements.reserve(frame.features.size());
+  ParticleLandmarks landmarks(particle);  // outlives the pointers in measurements
   for (size_t k = 0; k < frame.features.size(); ++k) {
-    const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
+    const Landmark* l = landmarks.Find(LandmarkIdOf(context_, k));
     if (!l) continue;
     PoseMeasurement m{l, Eigen::Vector3d::Zero()};
     if (sensor.MeasurementOf(frame.features[k], &m.z)) measurements.push_back(m);

@@ -377,9 +377,10 @@ SE3GaussianMixture P3PMapProposal::Density(const Particle& particle, uint64_t se
   std::vector<Eigen::Vector3d> p_w;
   std::vector<Eigen::Vector2d> uv;
   const Eigen::Vector3d centre_w = particle.T_w_c.translation();
+  ParticleLandmarks landmarks(particle);
   for (size_t k = 0; k < context_.frame->features.size(); ++k) {
     const Feature& f = context_.frame->features[k];
-    const Landmark* l = particle.map.Find(LandmarkIdOf(context_, k));
+    const Landmark* l = landmarks.Find(LandmarkIdOf(context_, k));
     if (!l) continue;
     double relative_sigma;
     if (l->kind == LandmarkKind::kInverseDepth) {

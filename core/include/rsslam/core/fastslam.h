@@ -12,6 +12,10 @@
 //     anchored inverse depth; mono: anchored inverse depth); accumulate the log
 //     likelihood; count the recently seen landmarks predicted in view but not
 //     observed, and delete those with a poor observation ratio.
+//     A track no particle has seen is created once for all of them, as a
+//     first sighting (particle.h), and enters a particle's map only when the
+//     track is seen again or leaves the unobserved window: the results are
+//     the same bits as creating it in every map at once.
 //  3. Normalise the weights (log-sum-exp), estimate (weighted mean, best
 //     particle, NEES), resample when ESS / N is below the threshold.
 // The output is bit-identical for any num_threads (the work of a particle
@@ -19,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -128,7 +133,10 @@ class FastSlam {
   SE3 BestPose() const { return particles_[best_].T_w_c; }
   // The best particle's whole path, oldest first.
   Trajectory BestTrajectory() const;
-  const LandmarkMap& BestMap() const { return particles_[best_].map; }
+  // The best particle's landmarks, its first sightings included (made and
+  // inserted into a copy of its map: O(first sightings)).
+  LandmarkMap BestMap() const { return MapOf(best_); }
+  LandmarkMap MapOf(int particle) const;
   // Unique nodes and values over all particles' maps, and their bytes.
   LandmarkMap::MemoryUsage MapMemory() const;
 
@@ -136,6 +144,15 @@ class FastSlam {
   struct FrameAssociation;
   struct ParticleResult;
   class ThreadPool;
+  // The first sighting a feature gives (the inputs of its landmark), or false
+  // when it gives no landmark (no valid 3D point).
+  bool SightingOf(const Feature& feature, const Eigen::Vector3d& z, const FrameMeasurements& frame,
+                  FirstSighting* sighting) const;
+  // This step's first-sighting table and the association's view of it.
+  void UpdateFirstSightings(const FrameMeasurements& frame, FrameAssociation* association);
+  // Every particle that holds the first sighting of `id` gets its landmark in
+  // its map, and the table drops it (loop closure).
+  void MaterialiseFirstSighting(int64_t id);
   void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
                       const FrameAssociation& association, bool first, ParticleResult* result);
 
@@ -146,6 +163,12 @@ class FastSlam {
   std::vector<Particle> particles_;
   std::unordered_map<int64_t, int64_t> track_to_landmark_;  // loop-closure aliases
   std::unordered_map<int64_t, int> last_seen_frame_;        // landmark id -> step last observed
+  // The first sightings every particle holds (or deleted) after the last step.
+  std::shared_ptr<const FirstSightings> first_sightings_;
+  // The largest landmark id measured so far or in the prior map: a feature
+  // with a larger id is new to every particle, so it becomes a first
+  // sighting. Only a speed-up: a new smaller id is created in each map.
+  int64_t max_landmark_id_ = std::numeric_limits<int64_t>::min();
   std::optional<FrameMeasurements> previous_frame_;
   SE3 T_w_c_initial_;
   SE3 T_w_c_mean_;

@@ -1,0 +1,124 @@
+#include "rsslam/core/particle.h"
+
+#include <algorithm>
+#include <cassert>
+
+namespace rsslam {
+
+// ---------------------------------------------------------------------------
+// Particle history.
+
+PoseHistory::~PoseHistory() {
+  // Unlink the chain iteratively: the default recursive destruction of a
+  // long unshared list would use one stack frame per pose.
+  std::shared_ptr<const PoseHistory> p = std::move(parent);
+  while (p && p.use_count() == 1) {
+    // Sole owner: nobody else can reach *p, and it was created non-const
+    // (ExtendHistory), so taking its parent is safe.
+    std::shared_ptr<const PoseHistory> next = std::move(const_cast<PoseHistory&>(*p).parent);
+    p = std::move(next);
+  }
+}
+
+std::shared_ptr<const PoseHistory> ExtendHistory(std::shared_ptr<const PoseHistory> parent,
+                                                 int step, int frame_index, double timestamp,
+                                                 const SE3& T_w_c) {
+  return std::make_shared<PoseHistory>(step, frame_index, timestamp, T_w_c, std::move(parent));
+}
+
+Trajectory HistoryToTrajectory(const PoseHistory* newest) {
+  Trajectory out;
+  for (const PoseHistory* p = newest; p; p = p->parent.get()) out.push_back({p->timestamp, p->T_w_c});
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
+const SE3* PoseAtStep(const PoseHistory* newest, int step) {
+  const PoseHistory* p = newest;
+  while (p && p->step > step) p = p->parent.get();
+  return p && p->step == step ? &p->T_w_c : nullptr;
+}
+
+// ---------------------------------------------------------------------------
+// First sightings.
+
+const FirstSighting* FirstSightings::Find(int64_t id) const {
+  const auto it = std::lower_bound(
+      sorted.begin(), sorted.end(), id,
+      [](const std::shared_ptr<const FirstSighting>& s, int64_t key) { return s->id < key; });
+  return it != sorted.end() && (*it)->id == id ? it->get() : nullptr;
+}
+
+Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c,
+                                      bool with_covariance) const {
+  Landmark l;
+  switch (s.parameterisation) {
+    case FirstSighting::Parameterisation::kXyz:
+      l = MakeXyzLandmark(T_w_c, s.p_c, s.cov_p_c, with_covariance);
+      break;
+    case FirstSighting::Parameterisation::kInverseDepthFromPoint:
+      l = MakeInverseDepthLandmarkFromPoint(T_w_c, s.p_c, s.cov_p_c, with_covariance);
+      break;
+    case FirstSighting::Parameterisation::kInverseDepthFromPixel:
+      l = MakeInverseDepthLandmark(T_w_c, s.uv, fx, fy, cx, cy, s.pixel_sigma, rho0, sigma_rho,
+                                   with_covariance);
+      break;
+  }
+  l.first_frame = s.frame_index;
+  l.last_observed_frame = s.frame_index;
+  l.num_observed = 1;
+  l.num_predicted = 1;
+  return l;
+}
+
+// ---------------------------------------------------------------------------
+// Reading a particle's landmarks.
+
+const FirstSighting* ParticleLandmarks::HeldSighting(int64_t id) const {
+  const FirstSightings* table = particle_.first_sightings.get();
+  if (!table) return nullptr;
+  const FirstSighting* s = table->Find(id);
+  if (!s) return nullptr;
+  // Made at the particle's last step: seen then, so not in the unobserved
+  // list, and not deleted (deletion needs unobserved frames).
+  if (s->step == table->step) return s;
+  // Older ones are in the unobserved window, hence in the list, which says
+  // whether this particle still holds it.
+  if (!particle_.unobserved) return nullptr;
+  const auto& list = *particle_.unobserved;
+  const auto it = std::lower_bound(list.begin(), list.end(), id,
+                                   [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
+  return it != list.end() && it->id == id ? it->first_sighting : nullptr;
+}
+
+Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
+  const SE3* T_w_c = PoseAtStep(particle_.history.get(), s.step);
+  // The filter only keeps sightings younger than every particle's path.
+  assert(T_w_c);
+  return particle_.first_sightings->MakeLandmark(s, *T_w_c);
+}
+
+const Landmark* ParticleLandmarks::Find(int64_t id) {
+  if (const Landmark* l = particle_.map.Find(id)) return l;
+  const FirstSighting* s = HeldSighting(id);
+  if (!s) return nullptr;
+  made_.push_back(Make(*s));
+  return &made_.back();
+}
+
+size_t ParticleLandmarks::size() const {
+  return particle_.map.size() + static_cast<size_t>(particle_.num_first_sightings);
+}
+
+LandmarkMap ParticleLandmarks::ToMap() const {
+  LandmarkMap map = particle_.map;
+  if (!particle_.first_sightings) return map;
+  std::vector<LandmarkMap::Replacement> held;
+  for (const auto& s : particle_.first_sightings->sorted)
+    if (HeldSighting(s->id) == s.get())
+      held.emplace_back(s->id, std::make_shared<const Landmark>(Make(*s)));
+  map.SetSorted(held);
+  return map;
+}
+
+}  // namespace rsslam
