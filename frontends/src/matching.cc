@@ -147,7 +147,7 @@ class BinaryLinearIndex : public DescriptorIndex {
     k = std::min(k, rows_);
     std::vector<uint64_t> q(words_);
     std::vector<uint32_t> d(rows_);
-    std::vector<Neighbor> best;
+    std::vector<std::pair<uint32_t, int>> best;  // (distance, row), nearest first
     for (int i = 0; i < queries.rows; ++i) {
       std::fill(q.begin(), q.end(), 0);
       std::memcpy(q.data(), queries.ptr(i), bytes_);
@@ -160,20 +160,24 @@ class BinaryLinearIndex : public DescriptorIndex {
           }
         }
       }
-      // Insertion into the k best, nearest first: k is a handful.
+      // Insertion into the k best (k is a handful), in integers: once k are
+      // in, most rows fail the one comparison with the k-th.
       best.clear();
+      uint32_t kth = std::numeric_limits<uint32_t>::max();
       for (int j = 0; j < rows_; ++j) {
-        const float dj = static_cast<float>(d[j]);
-        if (static_cast<int>(best.size()) == k && !(dj < best.back().distance)) continue;
-        if (static_cast<int>(best.size()) < k) best.push_back({j, dj});
+        const uint32_t dj = d[j];
+        if (static_cast<int>(best.size()) == k && !(dj < kth)) continue;
+        if (static_cast<int>(best.size()) < k) best.emplace_back(dj, j);
         int pos = static_cast<int>(best.size()) - 1;
-        while (pos > 0 && dj < best[pos - 1].distance) {
+        while (pos > 0 && dj < best[pos - 1].first) {
           best[pos] = best[pos - 1];
           --pos;
         }
-        best[pos] = {j, dj};
+        best[pos] = {dj, j};
+        if (static_cast<int>(best.size()) == k) kth = best.back().first;
       }
-      out[i] = best;
+      out[i].reserve(best.size());
+      for (const auto& [dist, j] : best) out[i].push_back({j, static_cast<float>(dist)});
     }
     return out;
   }
