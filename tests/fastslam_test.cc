@@ -282,79 +282,98 @@ TEST(FastSlam, BitIdenticalForOneAndTwoThreads) {
 // A track no particle has seen becomes a first sighting, held once for all
 // particles until one needs its landmark in its map (particle.h); the filter
 // must give the same bits as creating the landmark in every map at once.
-// Only tracks whose id is above every earlier id become first sightings, so
-// the same frames with the ids in order of first appearance (nearly all
-// first sightings) and negated (nearly all created in every map) compare
-// the two.
-struct IdOrderRun {
+// Only ids above every id so far, the prior map's included, become first
+// sightings: the same frames with a prior map holding one unused landmark
+// at id INT64_MAX (nothing new is ever above it) give the eager reference,
+// and at id -1 the lazy run.
+struct FirstSightingCase {
+  SensorKind kind = SensorKind::kStereo;
+  bool fastslam2 = false;        // a proposal that reads the particles' landmarks
+  int active_window = 10;
+  bool ids_in_first_seen_order = true;  // else the simulator's point ids (not monotonic)
+};
+
+struct FirstSightingRun {
   std::vector<StepSummary> steps;
-  std::vector<LandmarkMap> maps;  // per particle, ids made positive
+  std::vector<LandmarkMap> maps;  // per particle, the unused prior landmark removed
   int first_sightings_held = 0;   // by the best particle at the end
 };
 
-IdOrderRun RunWithIdOrder(SensorKind kind, bool fastslam2, int sign) {
+FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   // Fresh-track outliers: tracks seen once, most of them deleted while
   // first sightings, the rest leaving the window as one.
-  Scenario sc = MakeScenario(kind, 30, 0.2, 80, 5, OutlierKind::kFreshTrack);
+  Scenario sc = MakeScenario(c.kind, 30, 0.2, 80, 5, OutlierKind::kFreshTrack);
   FastSlamOptions options;
   options.num_particles = 20;
   options.num_threads = 2;
   options.seed = 4;
   options.resampling.ess_threshold = 0.9;
-  options.far_points_inverse_depth = kind == SensorKind::kStereo;
+  options.active_window = c.active_window;
+  options.far_points_inverse_depth = c.kind == SensorKind::kStereo;
   options.linearity_threshold = 0.4;  // both XYZ and inverse-depth stereo points
   std::shared_ptr<Proposal> proposal;
-  if (fastslam2) {  // reads the particles' landmarks
+  if (c.fastslam2) {
     proposal = std::make_shared<FastSlam2Proposal>(
         FastSlam2Options(), rsslam::testing::NoisyOdometryPrior(sc.truth, 0.01, 0.002));
   } else {
     proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01, 0.003);
   }
   FastSlam slam(options, sc.sensor, proposal);
-  slam.Initialize(sc.truth[0].T_w_c);
+  const int64_t unused_id = eager ? std::numeric_limits<int64_t>::max() : -1;
+  LandmarkMap prior;
+  prior.Set(unused_id, Landmark());
+  slam.Initialize(sc.truth[0].T_w_c, prior);
   std::unordered_map<int64_t, std::pair<int64_t, int>> ids;  // track -> (id, first frame)
-  IdOrderRun run;
+  FirstSightingRun run;
   for (int i = 0; i < 30; ++i) {
     FrameMeasurements f = sc.sim->Frame(i);
     std::vector<Feature> kept;
     for (Feature& feat : f.features) {
       const auto it =
           ids.emplace(feat.track_id, std::pair{static_cast<int64_t>(ids.size()) + 1, i}).first;
-      const auto [id, first] = it->second;
+      const auto [order, first] = it->second;
       // Every 7th track hides for 6 frames after its first: deleted in view
       // as a first sighting, then seen again (and made anew).
-      if (id % 7 == 0 && i > first && i <= first + 6) continue;
+      if (order % 7 == 0 && i > first && i <= first + 6) continue;
       // Every 5th is seen again without a right-image match (no measurement).
-      if (id % 5 == 0 && i == first + 1) {
+      if (order % 5 == 0 && i == first + 1) {
         feat.u_right = Feature::kNone;
         feat.p_c.reset();
       }
-      feat.track_id = sign * id;
+      if (c.ids_in_first_seen_order) feat.track_id = order;
       kept.push_back(feat);
     }
     f.features = std::move(kept);
     run.steps.push_back(slam.Step(f, sc.truth[i].T_w_c));
   }
   for (int i = 0; i < options.num_particles; ++i) {
-    LandmarkMap positive;
-    slam.MapOf(i).ForEach([&](int64_t id, const Landmark& l) { positive.Set(sign * id, l); });
-    run.maps.push_back(positive);
+    LandmarkMap map = slam.MapOf(i);
+    EXPECT_TRUE(map.Erase(unused_id));
+    run.maps.push_back(map);
   }
   run.first_sightings_held = slam.particles()[slam.best_particle()].num_first_sightings;
   return run;
 }
 
 TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
-  for (const auto& [kind, fastslam2] : {std::pair{SensorKind::kStereo, false},
-                                        std::pair{SensorKind::kStereo, true},
-                                        std::pair{SensorKind::kMono, false}}) {
-    SCOPED_TRACE(std::string(kind == SensorKind::kMono ? "mono" : "stereo") +
-                 (fastslam2 ? " fastslam2" : " odometry"));
-    const IdOrderRun lazy = RunWithIdOrder(kind, fastslam2, +1);
-    const IdOrderRun eager = RunWithIdOrder(kind, fastslam2, -1);
-    // The comparison means something: one run held first sightings, the
-    // other (after its first frame) none, and landmarks were deleted.
-    EXPECT_GT(lazy.first_sightings_held, 0);
+  std::vector<FirstSightingCase> cases(7);
+  cases[1].fastslam2 = true;
+  cases[2].kind = SensorKind::kMono;
+  cases[3].active_window = 1;
+  cases[4].active_window = 0;  // no unobserved list: no first sightings
+  cases[5].ids_in_first_seen_order = false;
+  cases[6].kind = SensorKind::kMono;
+  cases[6].ids_in_first_seen_order = false;
+  for (const FirstSightingCase& c : cases) {
+    SCOPED_TRACE(std::string(c.kind == SensorKind::kMono ? "mono" : "stereo") +
+                 (c.fastslam2 ? " fastslam2" : " odometry") + ", window " +
+                 std::to_string(c.active_window) +
+                 (c.ids_in_first_seen_order ? "" : ", simulator ids"));
+    const FirstSightingRun lazy = RunFirstSightingCase(c, false);
+    const FirstSightingRun eager = RunFirstSightingCase(c, true);
+    // The comparison means something: the lazy run held first sightings,
+    // the reference none, and landmarks were deleted.
+    if (c.active_window > 0) EXPECT_GT(lazy.first_sightings_held, 0);
     EXPECT_EQ(eager.first_sightings_held, 0);
     int deleted = 0, resampled = 0;
     ASSERT_EQ(lazy.steps.size(), eager.steps.size());
@@ -367,10 +386,12 @@ TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
       EXPECT_EQ(a.new_landmarks, b.new_landmarks) << "step " << k;
       EXPECT_EQ(a.deleted_landmarks, b.deleted_landmarks) << "step " << k;
       EXPECT_EQ(a.associated, b.associated) << "step " << k;
+      EXPECT_EQ(a.gated, b.gated) << "step " << k;
       deleted += a.deleted_landmarks;
       resampled += a.resampled;
     }
-    EXPECT_GT(deleted, 0);
+    // Deletion needs deletion_min_predicted unobserved frames in the window.
+    if (c.active_window >= FastSlamOptions().deletion_min_predicted) EXPECT_GT(deleted, 0);
     EXPECT_GT(resampled, 0);
     ASSERT_EQ(lazy.maps.size(), eager.maps.size());
     for (size_t i = 0; i < lazy.maps.size(); ++i) {

@@ -224,8 +224,10 @@ int64_t FastSlam::LandmarkIdOf(int64_t track_id) const {
 void FastSlam::Reassociate(int64_t track_id, int64_t landmark_id) {
   const int64_t previous = LandmarkIdOf(track_id);
   track_to_landmark_[track_id] = landmark_id;
-  // Two features of a frame may now update one landmark: it must be a map
-  // entry the first of them can change for the second (UpdateParticle).
+  // Two features of a frame may now update one landmark, and the second must
+  // see what the first did, deletion included: a first sighting deleted by
+  // the first would otherwise be made again for the second, where the map
+  // entry it stands for is gone. So aliases point at map entries only.
   MaterialiseFirstSighting(landmark_id);
   if (previous != landmark_id) {
     MaterialiseFirstSighting(previous);
@@ -331,7 +333,10 @@ void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssocia
     for (size_t k = 0; k < n; ++k) a->seen_again[k] = first_sightings_->Find(a->landmark_ids[k]);
   }
   // New: ids above every id measured before, unless two features share one
-  // (then the first must create what the second updates).
+  // (then the first must create what the second updates). Not with
+  // active_window 0: a sighting enters the map when it leaves the unobserved
+  // list, and with no window it never joins one.
+  const bool make_new = a->batch_updates && options_.active_window > 0;
   int64_t max_id = max_landmark_id_;
   std::vector<std::shared_ptr<const FirstSighting>> created;
   for (size_t k = 0; k < n; ++k) {
@@ -339,7 +344,7 @@ void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssocia
     Eigen::Vector3d z;
     if (!sensor_.MeasurementOf(frame.features[k], &z)) continue;
     max_id = std::max(max_id, id);
-    if (!a->batch_updates || id <= max_landmark_id_) continue;
+    if (!make_new || id <= max_landmark_id_) continue;
     auto s = std::make_shared<FirstSighting>();
     s->id = id;
     if (!SightingOf(frame.features[k], z, frame, s.get())) continue;
@@ -398,6 +403,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     const size_t back = static_cast<size_t>(step_ - sighting.step);
     const SE3* pose = back < recent_poses.size() ? recent_poses[back]
                                                  : PoseAtStep(particle.history.get(), sighting.step);
+    if (!pose) throw std::logic_error("first sighting older than the particle's path");
     return sightings.MakeLandmark(sighting, *pose, with_covariance);
   };
 
@@ -564,11 +570,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   for (size_t j = 0; j < found.size(); ++j) (*unobserved)[lookup_at[j]].landmark = found[j];
   int held_sightings = association.num_new_sightings;
   for (UnobservedLandmark& e : *unobserved) {
-    Landmark held;
+    Landmark point;  // of a held first sighting, without P: for the visibility test only
     const Landmark* l = e.landmark;
     if (e.first_sighting) {
-      held = make_landmark(*e.first_sighting, /*with_covariance=*/false);  // for the point
-      l = &held;
+      point = make_landmark(*e.first_sighting, /*with_covariance=*/false);
+      l = &point;
     }
     if (l && PredictedVisible(sensor_, *l, T_w_c)) {
       ++e.predicted_since_seen;

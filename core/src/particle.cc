@@ -1,7 +1,7 @@
 #include "rsslam/core/particle.h"
 
 #include <algorithm>
-#include <cassert>
+#include <stdexcept>
 
 namespace rsslam {
 
@@ -94,7 +94,7 @@ const FirstSighting* ParticleLandmarks::HeldSighting(int64_t id) const {
 Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
   const SE3* T_w_c = PoseAtStep(particle_.history.get(), s.step);
   // The filter only keeps sightings younger than every particle's path.
-  assert(T_w_c);
+  if (!T_w_c) throw std::logic_error("first sighting older than the particle's path");
   return particle_.first_sightings->MakeLandmark(s, *T_w_c);
 }
 

@@ -134,10 +134,12 @@ class FastSlam {
   // The best particle's whole path, oldest first.
   Trajectory BestTrajectory() const;
   // The best particle's landmarks, its first sightings included (made and
-  // inserted into a copy of its map: O(first sightings)).
+  // inserted into a copy of its map: O(first sightings)). A copy: keep it
+  // while using pointers from its Find.
   LandmarkMap BestMap() const { return MapOf(best_); }
   LandmarkMap MapOf(int particle) const;
-  // Unique nodes and values over all particles' maps, and their bytes.
+  // Unique nodes and values over all particles' maps, and their bytes (first
+  // sightings, in no map, not counted).
   LandmarkMap::MemoryUsage MapMemory() const;
 
  private:

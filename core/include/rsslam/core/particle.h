@@ -48,8 +48,8 @@ const SE3* PoseAtStep(const PoseHistory* newest, int step);
 //
 // On KITTI 01 about 230 of a frame's 1000 features start a track; 35% of
 // those are seen again, 40% deleted unseen, the rest leave the window.
-// Inserting each into 100 maps and deleting most again held `rsslam bench
-// pipeline` at 19.5 fps there (23 fps with first sightings). The landmark a
+// Inserting each into 100 maps and deleting most again was the largest part
+// of the particle update (`rsslam bench pipeline`). The landmark a
 // particle would have made is a function of the measurement and of the
 // particle's pose at that step, which its path keeps, so MakeLandmark makes it
 // later with the same function on the same inputs: the same bits. A particle
@@ -99,7 +99,8 @@ struct FirstSightings {
 struct UnobservedLandmark {
   int64_t id = 0;
   // The particle's map value, which does not change while the landmark is
-  // unobserved; nullptr when this particle has no such landmark.
+  // unobserved; nullptr when this particle has no such landmark in its map
+  // (none, deleted, or held as a first sighting).
   const Landmark* landmark = nullptr;
   // Instead of a map value: the first sighting this particle still holds
   // (Particle::first_sightings); nullptr when it is in the map, absent or
@@ -125,8 +126,10 @@ struct Particle {
 };
 
 // Read access to all of a particle's landmarks, the first sightings it holds
-// included (made on demand). For proposals, loop closure and outputs; pointers
-// stay valid while this object and the particle live.
+// included (made on demand). For proposals, loop closure and outputs. Find's
+// pointers stay valid while this object lives and the particle's map is not
+// changed (the next Step or Reassociate); build it from a particle that
+// outlives it, not a temporary.
 class ParticleLandmarks {
  public:
   explicit ParticleLandmarks(const Particle& particle) : particle_(particle) {}
