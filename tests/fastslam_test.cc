@@ -373,7 +373,9 @@ TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
     const FirstSightingRun eager = RunFirstSightingCase(c, true);
     // The comparison means something: the lazy run held first sightings,
     // the reference none, and landmarks were deleted.
-    if (c.active_window > 0) EXPECT_GT(lazy.first_sightings_held, 0);
+    if (c.active_window > 0) {
+      EXPECT_GT(lazy.first_sightings_held, 0);
+    }
     EXPECT_EQ(eager.first_sightings_held, 0);
     int deleted = 0, resampled = 0;
     ASSERT_EQ(lazy.steps.size(), eager.steps.size());
@@ -391,7 +393,9 @@ TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
       resampled += a.resampled;
     }
     // Deletion needs deletion_min_predicted unobserved frames in the window.
-    if (c.active_window >= FastSlamOptions().deletion_min_predicted) EXPECT_GT(deleted, 0);
+    if (c.active_window >= FastSlamOptions().deletion_min_predicted) {
+      EXPECT_GT(deleted, 0);
+    }
     EXPECT_GT(resampled, 0);
     ASSERT_EQ(lazy.maps.size(), eager.maps.size());
     for (size_t i = 0; i < lazy.maps.size(); ++i) {

@@ -146,11 +146,9 @@ struct FastSlam::FrameAssociation {
   // Recently seen landmarks without a feature this frame, ascending.
   std::vector<int64_t> unobserved_active;
   // First sightings (particle.h), the same for every particle:
-  //  - per feature, the sighting it sees again, in the last step's table,
-  //    or nullptr; and whether it is a new one (in `sightings`);
+  //  - per feature, whether it is a new one (in `sightings`);
   //  - per unobserved_active id, its sighting in this step's table or nullptr;
   //  - this step's table.
-  std::vector<const FirstSighting*> seen_again;
   std::vector<char> new_sighting;
   int num_new_sightings = 0;
   std::vector<const FirstSighting*> unobserved_sightings;
@@ -312,7 +310,6 @@ bool FastSlam::SightingOf(const Feature& f, const Eigen::Vector3d& z, const Fram
 
 void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssociation* a) {
   const size_t n = frame.features.size();
-  a->seen_again.assign(n, nullptr);
   a->new_sighting.assign(n, 0);
   auto table = std::make_shared<FirstSightings>();
   table->step = step_;
@@ -330,7 +327,6 @@ void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssocia
     const std::vector<int64_t>& active = a->unobserved_active;
     for (const auto& sp : first_sightings_->sorted)
       if (std::binary_search(active.begin(), active.end(), sp->id)) table->sorted.push_back(sp);
-    for (size_t k = 0; k < n; ++k) a->seen_again[k] = first_sightings_->Find(a->landmark_ids[k]);
   }
   // New: ids above every id measured before, unless two features share one
   // (then the first must create what the second updates). Not with
@@ -443,21 +439,13 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   const std::vector<UnobservedLandmark>& before = particle.unobserved ? *particle.unobserved : kNone;
   std::vector<char> count_taken(before.size(), 0);  // by an update below
   auto take_unobserved_count = [&](int64_t id) {
-    const auto it = std::lower_bound(before.begin(), before.end(), id,
-                                     [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
-    if (it == before.end() || it->id != id) return 0;
+    const UnobservedLandmark* e = FindUnobserved(before, id);
+    if (!e) return 0;
     // Once: two features of one landmark (a loop-closure alias) update it in turn.
-    char& taken = count_taken[it - before.begin()];
+    char& taken = count_taken[e - before.data()];
     if (taken) return 0;
     taken = 1;
-    return static_cast<int>(it->predicted_since_seen);
-  };
-
-  // The entry of `before` for id, or nullptr.
-  auto find_before = [&](int64_t id) -> const UnobservedLandmark* {
-    const auto it = std::lower_bound(before.begin(), before.end(), id,
-                                     [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
-    return it != before.end() && it->id == id ? &*it : nullptr;
+    return static_cast<int>(e->predicted_since_seen);
   };
 
   for (size_t k = 0; k < frame.features.size(); ++k) {
@@ -471,15 +459,12 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     const int64_t id = association.landmark_ids[k];
     const Landmark* existing = map.Find(id);
     Landmark held;  // the landmark of a first sighting this particle holds
-    if (!existing && association.seen_again[k]) {
-      // Held unless deleted while unobserved (sightings made last step are
-      // not in the list: they were seen then).
-      const UnobservedLandmark* e = find_before(id);
-      if (!e || e->first_sighting) {
-        held = make_landmark(*association.seen_again[k]);
+    // (the particle's list and table are still the last step's here)
+    if (!existing)
+      if (const FirstSighting* s = HeldFirstSighting(particle, id)) {
+        held = make_landmark(*s);
         existing = &held;
       }
-    }
     if (!measured) {
       // No measurement, but seen: a held first sighting enters the map now,
       // like every sighting seen again (its unobserved count with it).

@@ -74,8 +74,14 @@ Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c,
 // ---------------------------------------------------------------------------
 // Reading a particle's landmarks.
 
-const FirstSighting* ParticleLandmarks::HeldSighting(int64_t id) const {
-  const FirstSightings* table = particle_.first_sightings.get();
+const UnobservedLandmark* FindUnobserved(const std::vector<UnobservedLandmark>& list, int64_t id) {
+  const auto it = std::lower_bound(list.begin(), list.end(), id,
+                                   [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
+  return it != list.end() && it->id == id ? &*it : nullptr;
+}
+
+const FirstSighting* HeldFirstSighting(const Particle& particle, int64_t id) {
+  const FirstSightings* table = particle.first_sightings.get();
   if (!table) return nullptr;
   const FirstSighting* s = table->Find(id);
   if (!s) return nullptr;
@@ -84,11 +90,8 @@ const FirstSighting* ParticleLandmarks::HeldSighting(int64_t id) const {
   if (s->step == table->step) return s;
   // Older ones are in the unobserved window, hence in the list, which says
   // whether this particle still holds it.
-  if (!particle_.unobserved) return nullptr;
-  const auto& list = *particle_.unobserved;
-  const auto it = std::lower_bound(list.begin(), list.end(), id,
-                                   [](const UnobservedLandmark& e, int64_t k) { return e.id < k; });
-  return it != list.end() && it->id == id ? it->first_sighting : nullptr;
+  const UnobservedLandmark* e = particle.unobserved ? FindUnobserved(*particle.unobserved, id) : nullptr;
+  return e ? e->first_sighting : nullptr;
 }
 
 Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
@@ -100,7 +103,7 @@ Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
 
 const Landmark* ParticleLandmarks::Find(int64_t id) {
   if (const Landmark* l = particle_.map.Find(id)) return l;
-  const FirstSighting* s = HeldSighting(id);
+  const FirstSighting* s = HeldFirstSighting(particle_, id);
   if (!s) return nullptr;
   made_.push_back(Make(*s));
   return &made_.back();
@@ -115,7 +118,7 @@ LandmarkMap ParticleLandmarks::ToMap() const {
   if (!particle_.first_sightings) return map;
   std::vector<LandmarkMap::Replacement> held;
   for (const auto& s : particle_.first_sightings->sorted)
-    if (HeldSighting(s->id) == s.get())
+    if (HeldFirstSighting(particle_, s->id) == s.get())
       held.emplace_back(s->id, std::make_shared<const Landmark>(Make(*s)));
   map.SetSorted(held);
   return map;

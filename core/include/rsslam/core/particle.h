@@ -109,6 +109,9 @@ struct UnobservedLandmark {
   int32_t predicted_since_seen = 0;
 };
 
+// The entry for `id` in a list sorted by id, or nullptr.
+const UnobservedLandmark* FindUnobserved(const std::vector<UnobservedLandmark>& list, int64_t id);
+
 struct Particle {
   SE3 T_w_c;
   // Body-frame twist per second, xi = Log(T_prev^-1 T_w_c) / dt ([rho; phi]).
@@ -124,6 +127,10 @@ struct Particle {
   std::shared_ptr<const FirstSightings> first_sightings;
   int32_t num_first_sightings = 0;
 };
+
+// The first sighting of `id` the particle holds (in its table, not deleted),
+// or nullptr.
+const FirstSighting* HeldFirstSighting(const Particle& particle, int64_t id);
 
 // Read access to all of a particle's landmarks, the first sightings it holds
 // included (made on demand). For proposals, loop closure and outputs. Find's
@@ -141,8 +148,6 @@ class ParticleLandmarks {
   LandmarkMap ToMap() const;
 
  private:
-  // The particle's sighting of `id` when it holds one, else nullptr.
-  const FirstSighting* HeldSighting(int64_t id) const;
   Landmark Make(const FirstSighting& sighting) const;
 
   const Particle& particle_;
