@@ -4,7 +4,10 @@
 // (1241x376), and rs_mono_5pt with 100 particles at 640x480 (the demo's
 // rendered street). FastSLAM on 2 threads; the frontend runs one frame ahead
 // of it (frame_source.h). Repetitions are interleaved and the median is
-// reported, since a shared machine's speed drifts over minutes.
+// reported, since a shared machine's speed drifts over minutes. The CPU time
+// a frame (user + system, all threads, the whole run over its frames) moves
+// less with the machine's load than the wall time, so it is the number to
+// compare two builds by; 30 fps on 2 cores needs at most 66 ms of it.
 // Data: $RSSLAM_SHARED_DATA, else ../shared/data; the street's world file
 // from experiments/worlds/ (run from the repository root, like the README).
 #include <algorithm>
@@ -12,6 +15,7 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
 
@@ -29,6 +33,14 @@ struct Case {
   std::string name;
   std::string config;  // YAML
 };
+
+// User + system CPU time of this process so far, ms.
+double ProcessCpuMs() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  auto ms = [](const timeval& t) { return t.tv_sec * 1e3 + t.tv_usec * 1e-3; };
+  return ms(u.ru_utime) + ms(u.ru_stime);
+}
 
 double Metric(const Json& metrics, const std::string& path) {
   const Json* j = metrics.FindPath(path);
@@ -71,37 +83,41 @@ std::vector<std::string> Run(bool quick) {
   const fs::path tmp = fs::temp_directory_path() / ("rsslam_bench_pipeline_" + std::to_string(getpid()));
   std::printf("pipeline: rsslam run end to end, 100 particles, FastSLAM on 2 threads, %d "
               "interleaved run(s) a case, medians\n", reps);
-  std::vector<std::vector<double>> fps(cases.size()), ms(cases.size());
+  std::vector<std::vector<double>> fps(cases.size()), ms(cases.size()), cpu(cases.size());
   std::vector<size_t> frames(cases.size(), 0);
   for (int rep = 0; rep < reps; ++rep) {
     for (size_t c = 0; c < cases.size(); ++c) {
       RunOptions options;
       options.out_dir = (tmp / ("case" + std::to_string(c) + "_" + std::to_string(rep))).string();
       options.handle_signals = false;
-      const RunResult r =
-          RunExperiment(ParseExperimentConfig(cases[c].config, cases[c].name), options);
+      const ExperimentConfig config = ParseExperimentConfig(cases[c].config, cases[c].name);
+      const double cpu0 = ProcessCpuMs();
+      const RunResult r = RunExperiment(config, options);
+      const double cpu_ms = ProcessCpuMs() - cpu0;
       if (r.status != RunStatus::kFinished)
         throw std::runtime_error("bench pipeline: " + cases[c].name + " did not finish");
       fps[c].push_back(Metric(r.metrics, "fps"));
       ms[c].push_back(Metric(r.metrics, "ms_per_frame.median"));
       frames[c] = r.frames;
+      cpu[c].push_back(r.frames > 0 ? cpu_ms / static_cast<double>(r.frames) : 0.0);
     }
   }
   std::error_code ignored;
   fs::remove_all(tmp, ignored);
-  std::printf("%-34s %7s %9s %10s %11s %s\n", "case", "frames", "fps", "ms/frame", "fps range",
-              "target 30 fps");
+  std::printf("%-34s %7s %9s %10s %11s %12s %s\n", "case", "frames", "fps", "ms/frame",
+              "fps range", "CPU ms/frame", "target 30 fps");
   std::vector<std::string> rows;
   for (size_t c = 0; c < cases.size(); ++c) {
     const auto [lo, hi] = std::minmax_element(fps[c].begin(), fps[c].end());
     const double f = BenchMedian(fps[c]);
-    std::printf("%-34s %7zu %9.1f %10.1f %5.1f-%-5.1f %s\n", cases[c].name.c_str(), frames[c], f,
-                BenchMedian(ms[c]), *lo, *hi, f >= 30 ? "met" : "not met");
+    std::printf("%-34s %7zu %9.1f %10.1f %5.1f-%-5.1f %12.1f %s\n", cases[c].name.c_str(),
+                frames[c], f, BenchMedian(ms[c]), *lo, *hi, BenchMedian(cpu[c]),
+                f >= 30 ? "met" : "not met");
     std::ostringstream json;
     json << "{\"case\": \"" << cases[c].name << "\", \"frames\": " << frames[c]
          << ", \"runs\": " << reps << ", \"fps_median\": " << f << ", \"fps_min\": " << *lo
          << ", \"fps_max\": " << *hi << ", \"ms_per_frame_median\": " << BenchMedian(ms[c])
-         << "}";
+         << ", \"cpu_ms_per_frame_median\": " << BenchMedian(cpu[c]) << "}";
     rows.push_back(json.str());
   }
   return rows;
