@@ -163,10 +163,9 @@ class BinaryLinearIndex : public DescriptorIndex {
       // Insertion into the k best (k is a handful), in integers: once k are
       // in, most rows fail the one comparison with the k-th.
       best.clear();
-      uint32_t kth = std::numeric_limits<uint32_t>::max();
       for (int j = 0; j < rows_; ++j) {
         const uint32_t dj = d[j];
-        if (static_cast<int>(best.size()) == k && !(dj < kth)) continue;
+        if (static_cast<int>(best.size()) == k && !(dj < best.back().first)) continue;
         if (static_cast<int>(best.size()) < k) best.emplace_back(dj, j);
         int pos = static_cast<int>(best.size()) - 1;
         while (pos > 0 && dj < best[pos - 1].first) {
@@ -174,7 +173,6 @@ class BinaryLinearIndex : public DescriptorIndex {
           --pos;
         }
         best[pos] = {dj, j};
-        if (static_cast<int>(best.size()) == k) kth = best.back().first;
       }
       out[i].reserve(best.size());
       for (const auto& [dist, j] : best) out[i].push_back({j, static_cast<float>(dist)});
