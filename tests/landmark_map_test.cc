@@ -50,7 +50,7 @@ TEST(LandmarkMap, UpdateCopiesOnePathAndSharesTheRest) {
   EXPECT_GE(new_nodes, 1u);
   EXPECT_LE(new_nodes, static_cast<size_t>(a.height()));
   EXPECT_EQ(after.unique_values, static_cast<size_t>(m) + 1);
-  EXPECT_EQ(after.bytes, after.unique_nodes * IntMap::kNodeBytes + after.unique_values * IntMap::kValueBytes);
+  EXPECT_EQ(after.bytes, after.unique_nodes * IntMap::NodeBytes() + after.unique_values * IntMap::ValueBytes());
   // 100 copies with one update each: M + ~100 log M nodes, not 100 M.
   std::vector<IntMap> copies(100, a);
   std::vector<const IntMap*> ptrs;
@@ -114,19 +114,32 @@ TEST(LandmarkMap, RandomOperationsMatchStdMapAcrossVersions) {
   }
 }
 
+// Counts its live copies, to see when the map frees a value.
+struct Tracked {
+  explicit Tracked(int* live) : live(live) { ++*live; }
+  Tracked(const Tracked& other) : live(other.live) { ++*live; }
+  ~Tracked() { --*live; }
+  int* live;
+};
+
 TEST(LandmarkMap, NodesAreFreedWhenNoVersionRefersToThem) {
-  auto value = std::make_shared<const int>(5);
-  std::weak_ptr<const int> weak = value;
+  int live = 0;
+  using TrackedMap = PersistentMap<Tracked>;
+  auto value = TrackedMap::MakeValue(Tracked(&live));
+  EXPECT_EQ(live, 1);
   {
-    IntMap a;
-    for (int k = 0; k < 50; ++k) a.Set(k, k);
+    TrackedMap a;
+    for (int k = 0; k < 50; ++k) a.Set(k, Tracked(&live));
     a.Set(60, value);
-    value.reset();
-    IntMap b = a;
+    value = nullptr;
+    TrackedMap b = a;
     a.Erase(60);
-    EXPECT_FALSE(weak.expired());  // b still holds it
+    EXPECT_EQ(live, 51);  // b still holds the one under 60
+    EXPECT_NE(b.Find(60), nullptr);
+    b.Erase(60);
+    EXPECT_EQ(live, 50);  // no version holds it now
   }
-  EXPECT_TRUE(weak.expired());
+  EXPECT_EQ(live, 0);
 }
 
 // SetSorted on keys in the map gives the map that Set one key at a time
@@ -139,10 +152,10 @@ TEST(LandmarkMap, SetSortedReplacingEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
   IntMap batched = base, one_by_one = base;
   std::vector<IntMap::Replacement> sorted;
   for (int k = 50000; k < 50400; ++k) {  // 400 nearby keys
-    sorted.emplace_back(k, std::make_shared<const int>(-k));
+    sorted.emplace_back(k, IntMap::MakeValue(-k));
     one_by_one.Set(k, -k);
   }
-  sorted.emplace_back(99999, std::make_shared<const int>(7));  // and a far one
+  sorted.emplace_back(99999, IntMap::MakeValue(7));  // and a far one
   one_by_one.Set(99999, 7);
   batched.SetSorted(sorted);
   ASSERT_TRUE(batched.CheckInvariants());
@@ -161,11 +174,11 @@ TEST(LandmarkMap, SetSortedReplacingEqualsSetOneByOneAndCopiesTheUnionOfPaths) {
   EXPECT_EQ(batch_new, IntMap::Memory({&base, &one_by_one}).unique_nodes - shared);
   // Bad input changes nothing.
   const IntMap before = batched;
-  std::vector<IntMap::Replacement> unsorted = {{6, std::make_shared<const int>(1)},
-                                               {5, std::make_shared<const int>(1)}};
+  std::vector<IntMap::Replacement> unsorted = {{6, IntMap::MakeValue(1)},
+                                               {5, IntMap::MakeValue(1)}};
   EXPECT_THROW(batched.SetSorted(unsorted), std::logic_error);
-  std::vector<IntMap::Replacement> twice = {{5, std::make_shared<const int>(1)},
-                                            {5, std::make_shared<const int>(2)}};
+  std::vector<IntMap::Replacement> twice = {{5, IntMap::MakeValue(1)},
+                                            {5, IntMap::MakeValue(2)}};
   EXPECT_THROW(batched.SetSorted(twice), std::logic_error);
   EXPECT_EQ(batched.root(), before.root());
   EXPECT_EQ(*batched.Find(5), 5);
@@ -181,7 +194,7 @@ TEST(LandmarkMap, SetSortedAppendingBuildsABalancedTreeFromFewNewNodes) {
   IntMap batched = base, one_by_one = base;
   std::vector<IntMap::Replacement> sorted;
   for (int key = m; key < m + k; ++key) {
-    sorted.emplace_back(key, std::make_shared<const int>(-key));
+    sorted.emplace_back(key, IntMap::MakeValue(-key));
     one_by_one.Set(key, -key);
   }
   batched.SetSorted(sorted);
@@ -221,7 +234,7 @@ TEST(LandmarkMap, SetSortedMatchesAReferenceMapOverRandomBatches) {
     std::vector<IntMap::Replacement> sorted;
     for (const auto& [key, value] : batch) {
       if (value) {
-        sorted.emplace_back(key, std::make_shared<const int>(*value));
+        sorted.emplace_back(key, IntMap::MakeValue(*value));
         reference[key] = *value;
       } else {
         sorted.emplace_back(key, nullptr);

@@ -9,6 +9,7 @@
 #include <exception>
 #include <functional>
 #include <mutex>
+#include <numeric>
 #include <stdexcept>
 #include <thread>
 
@@ -140,6 +141,10 @@ class FastSlam::ThreadPool {
 // The frame's data association, the same for every particle.
 struct FastSlam::FrameAssociation {
   std::vector<int64_t> landmark_ids;  // per feature
+  // The features in ascending landmark id (ties by index), and their ids:
+  // for the particles' batch lookups (one merge, not a search a feature).
+  std::vector<int> by_id;
+  std::vector<int64_t> sorted_ids;
   // Every landmark id occurs at most once: updates are written back in one
   // batch (otherwise a later feature must see an earlier one's update).
   bool batch_updates = true;
@@ -153,6 +158,10 @@ struct FastSlam::FrameAssociation {
   int num_new_sightings = 0;
   std::vector<const FirstSighting*> unobserved_sightings;
   std::shared_ptr<const FirstSightings> sightings;
+  // The last step's table (what the particles hold) and, per feature, its
+  // entry there or nullptr.
+  const FirstSightings* previous_sightings = nullptr;
+  std::vector<const FirstSighting*> previous_sighting;
 };
 
 struct FastSlam::ParticleResult {
@@ -416,7 +425,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   if (batch_updates)
     pending.reserve(frame.features.size() + association.unobserved_active.size());
   auto store = [&](int64_t id, Landmark&& l) {
-    if (batch_updates) pending.emplace_back(id, std::make_shared<const Landmark>(std::move(l)));
+    if (batch_updates) pending.emplace_back(id, LandmarkMap::MakeValue(std::move(l)));
     else map.Set(id, std::move(l));
   };
   auto erase = [&](int64_t id) {
@@ -437,15 +446,40 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   // last frame (Particle::unobserved).
   static const std::vector<UnobservedLandmark> kNone;
   const std::vector<UnobservedLandmark>& before = particle.unobserved ? *particle.unobserved : kNone;
+  // Per feature, from one merge of the features in id order with the
+  // sorted lists: its entry in `before`, and (batch updates) its landmark
+  // in the map. Otherwise the loop looks the map up as it writes.
+  const size_t num_features = frame.features.size();
+  std::vector<int32_t> before_at(num_features, -1);
+  for (size_t r = 0, b = 0; r < num_features; ++r) {
+    const int64_t id = association.sorted_ids[r];
+    while (b < before.size() && before[b].id < id) ++b;
+    if (b < before.size() && before[b].id == id)
+      before_at[association.by_id[r]] = static_cast<int32_t>(b);
+  }
+  std::vector<const Landmark*> in_map;
+  if (batch_updates) {
+    std::vector<const Landmark*> found;
+    map.FindSorted(association.sorted_ids, &found);
+    in_map.resize(num_features);
+    for (size_t r = 0; r < num_features; ++r) in_map[association.by_id[r]] = found[r];
+  }
   std::vector<char> count_taken(before.size(), 0);  // by an update below
-  auto take_unobserved_count = [&](int64_t id) {
-    const UnobservedLandmark* e = FindUnobserved(before, id);
-    if (!e) return 0;
+  auto take_unobserved_count = [&](size_t k) {
+    if (before_at[k] < 0) return 0;
     // Once: two features of one landmark (a loop-closure alias) update it in turn.
-    char& taken = count_taken[e - before.data()];
+    char& taken = count_taken[before_at[k]];
     if (taken) return 0;
     taken = 1;
-    return static_cast<int>(e->predicted_since_seen);
+    return static_cast<int>(before[before_at[k]].predicted_since_seen);
+  };
+  const FirstSightings* table = particle.first_sightings.get();
+  auto held_first_sighting = [&](size_t k) -> const FirstSighting* {
+    if (!table) return nullptr;
+    const FirstSighting* s = table == association.previous_sightings
+                                 ? association.previous_sighting[k]
+                                 : table->Find(association.landmark_ids[k]);
+    return HeldFirstSighting(*table, s, before_at[k] >= 0 ? &before[before_at[k]] : nullptr);
   };
 
   for (size_t k = 0; k < frame.features.size(); ++k) {
@@ -457,11 +491,11 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     Eigen::Vector3d z;
     const bool measured = sensor_.MeasurementOf(f, &z);
     const int64_t id = association.landmark_ids[k];
-    const Landmark* existing = map.Find(id);
+    const Landmark* existing = batch_updates ? in_map[k] : map.Find(id);
     Landmark held;  // the landmark of a first sighting this particle holds
     // (the particle's list and table are still the last step's here)
     if (!existing)
-      if (const FirstSighting* s = HeldFirstSighting(particle, id)) {
+      if (const FirstSighting* s = held_first_sighting(k)) {
         held = make_landmark(*s);
         existing = &held;
       }
@@ -469,7 +503,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       // No measurement, but seen: a held first sighting enters the map now,
       // like every sighting seen again (its unobserved count with it).
       if (existing == &held) {
-        held.num_predicted += take_unobserved_count(id);
+        held.num_predicted += take_unobserved_count(k);
         store(id, std::move(held));
       }
       continue;
@@ -483,7 +517,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     }
     const Prediction pred = Predict(sensor_, *existing, T_w_c);
     Landmark l = *existing;
-    l.num_predicted += take_unobserved_count(id) + 1;  // + 1: in view, the frontend saw it
+    l.num_predicted += take_unobserved_count(k) + 1;  // + 1: in view, the frontend saw it
     if (!pred.valid) {
       ++result->gated;
       if (!maybe_delete(id, l)) store(id, std::move(l));
@@ -599,8 +633,14 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
   {
-    std::vector<int64_t> observed = landmark_ids;
-    std::sort(observed.begin(), observed.end());
+    std::vector<int>& by_id = association.by_id;
+    by_id.resize(landmark_ids.size());
+    std::iota(by_id.begin(), by_id.end(), 0);
+    std::stable_sort(by_id.begin(), by_id.end(),
+                     [&](int x, int y) { return landmark_ids[x] < landmark_ids[y]; });
+    std::vector<int64_t>& observed = association.sorted_ids;
+    observed.resize(by_id.size());
+    for (size_t r = 0; r < by_id.size(); ++r) observed[r] = landmark_ids[by_id[r]];
     association.batch_updates =
         std::adjacent_find(observed.begin(), observed.end()) == observed.end();
     std::vector<int64_t>& unobserved_active = association.unobserved_active;
@@ -618,6 +658,11 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     for (int64_t id : landmark_ids) last_seen_frame_[id] = step_;
   }
   UpdateFirstSightings(frame, &association);
+  association.previous_sightings = first_sightings_.get();
+  association.previous_sighting.assign(frame.features.size(), nullptr);
+  if (first_sightings_)
+    for (size_t k = 0; k < frame.features.size(); ++k)
+      association.previous_sighting[k] = first_sightings_->Find(landmark_ids[k]);
 
   ProposalContext context;
   const Particle best_snapshot = particles_[best_];  // two pointer copies; read by Sample()

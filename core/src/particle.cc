@@ -85,13 +85,19 @@ const FirstSighting* HeldFirstSighting(const Particle& particle, int64_t id) {
   if (!table) return nullptr;
   const FirstSighting* s = table->Find(id);
   if (!s) return nullptr;
+  const UnobservedLandmark* e = particle.unobserved ? FindUnobserved(*particle.unobserved, id) : nullptr;
+  return HeldFirstSighting(*table, s, e);
+}
+
+const FirstSighting* HeldFirstSighting(const FirstSightings& table, const FirstSighting* sighting,
+                                       const UnobservedLandmark* unobserved) {
+  if (!sighting) return nullptr;
   // Made at the particle's last step: seen then, so not in the unobserved
   // list, and not deleted (deletion needs unobserved frames).
-  if (s->step == table->step) return s;
+  if (sighting->step == table.step) return sighting;
   // Older ones are in the unobserved window, hence in the list, which says
   // whether this particle still holds it.
-  const UnobservedLandmark* e = particle.unobserved ? FindUnobserved(*particle.unobserved, id) : nullptr;
-  return e ? e->first_sighting : nullptr;
+  return unobserved ? unobserved->first_sighting : nullptr;
 }
 
 Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
@@ -119,7 +125,7 @@ LandmarkMap ParticleLandmarks::ToMap() const {
   std::vector<LandmarkMap::Replacement> held;
   for (const auto& s : particle_.first_sightings->sorted)
     if (HeldFirstSighting(particle_, s->id) == s.get())
-      held.emplace_back(s->id, std::make_shared<const Landmark>(Make(*s)));
+      held.emplace_back(s->id, LandmarkMap::MakeValue(Make(*s)));
   map.SetSorted(held);
   return map;
 }

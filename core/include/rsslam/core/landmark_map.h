@@ -6,9 +6,10 @@
 // particle's map at resampling is O(1); Insert / Update / Erase copy the
 // O(log M) nodes on one root-to-leaf path (plus rebalancing rotations) and
 // share everything else with the old version, which stays valid and
-// unchanged. Nodes are std::shared_ptr<const Node>, so a subtree lives as long
-// as any version refers to it. Values sit behind their own shared_ptr: a path
-// copy copies small nodes, not landmark payloads.
+// unchanged. Nodes are ImmutablePtr<Node> (immutable_ptr.h: intrusive
+// counts), so a subtree lives as long as any version refers to it. Values sit
+// behind their own pointer: a path copy copies small nodes, not landmark
+// payloads, and a value found in one version stays where it is in the next.
 //
 // A PersistentMap is safe to read from many threads at once; a single
 // PersistentMap object must not be written by two threads at once (different
@@ -22,12 +23,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
-#include <memory>
 #include <stdexcept>
 #include <unordered_set>
 #include <utility>
 #include <vector>
 
+#include "rsslam/core/immutable_ptr.h"
 #include "rsslam/core/landmark.h"
 
 namespace rsslam {
@@ -36,13 +37,16 @@ template <typename V>
 class PersistentMap {
  public:
   using Key = int64_t;
+  using ValuePtr = ImmutablePtr<V>;
+  struct Node;
+  using NodePtr = ImmutablePtr<Node>;
   struct Node {
     Key key;
     int32_t height;  // leaves have height 1
-    std::shared_ptr<const V> value;
-    std::shared_ptr<const Node> left, right;
+    ValuePtr value;
+    NodePtr left, right;
   };
-  using NodePtr = std::shared_ptr<const Node>;
+  static ValuePtr MakeValue(V value) { return ValuePtr::Make(std::move(value)); }
 
   PersistentMap() = default;
 
@@ -77,8 +81,8 @@ class PersistentMap {
   }
 
   // Inserts or replaces the value under key. O(log M) new nodes.
-  void Set(Key key, V value) { Set(key, std::make_shared<const V>(std::move(value))); }
-  void Set(Key key, std::shared_ptr<const V> value) {
+  void Set(Key key, V value) { Set(key, MakeValue(std::move(value))); }
+  void Set(Key key, ValuePtr value) {
     bool inserted = false;
     root_ = SetRec(root_, key, std::move(value), &inserted);
     if (inserted) ++size_;
@@ -94,7 +98,7 @@ class PersistentMap {
   // landmarks are mostly recent tracks, hence nearby ids, and new tracks have
   // the largest ids. Throws std::logic_error, leaving the map unchanged, when
   // the order is wrong.
-  using Replacement = std::pair<Key, std::shared_ptr<const V>>;
+  using Replacement = std::pair<Key, ValuePtr>;
   void SetSorted(const std::vector<Replacement>& sorted) {
     for (size_t i = 1; i < sorted.size(); ++i)
       if (!(sorted[i - 1].first < sorted[i].first))
@@ -132,7 +136,7 @@ class PersistentMap {
   struct MemoryUsage {
     size_t unique_nodes = 0;
     size_t unique_values = 0;
-    size_t bytes = 0;  // nodes and values with their shared_ptr control blocks
+    size_t bytes = 0;  // nodes and values with their counts
   };
   static MemoryUsage Memory(const std::vector<const PersistentMap*>& maps) {
     std::unordered_set<const Node*> nodes;
@@ -152,27 +156,25 @@ class PersistentMap {
     MemoryUsage usage;
     usage.unique_nodes = nodes.size();
     usage.unique_values = values.size();
-    usage.bytes = nodes.size() * kNodeBytes + values.size() * kValueBytes;
+    usage.bytes = nodes.size() * NodeBytes() + values.size() * ValueBytes();
     return usage;
   }
-  // make_shared puts the control block (two counts and a vtable pointer) in
-  // the same allocation as the object.
-  static constexpr size_t kControlBlockBytes = 2 * sizeof(int) + sizeof(void*);
-  static constexpr size_t kNodeBytes = sizeof(Node) + kControlBlockBytes;
-  static constexpr size_t kValueBytes = sizeof(V) + kControlBlockBytes;
+  // One allocation a node and one a value, each with its count.
+  static constexpr size_t NodeBytes() { return NodePtr::AllocationBytes(); }
+  static constexpr size_t ValueBytes() { return ValuePtr::AllocationBytes(); }
 
  private:
   static int Height(const NodePtr& n) { return n ? n->height : 0; }
-  static NodePtr Make(Key key, std::shared_ptr<const V> value, NodePtr left, NodePtr right) {
+  static NodePtr Make(Key key, ValuePtr value, NodePtr left, NodePtr right) {
     const int32_t h = 1 + std::max(Height(left), Height(right));
-    return std::make_shared<const Node>(Node{key, h, std::move(value), std::move(left), std::move(right)});
+    return NodePtr::Make(Node{key, h, std::move(value), std::move(left), std::move(right)});
   }
   static NodePtr With(const Node& n, NodePtr left, NodePtr right) {
     return Make(n.key, n.value, std::move(left), std::move(right));
   }
   // Rebuilds (key, value, l, r) as a balanced node; l and r are AVL trees
   // whose heights differ by at most 2 (the AVL rebalancing cases).
-  static NodePtr Balance(Key key, const std::shared_ptr<const V>& value, NodePtr l, NodePtr r) {
+  static NodePtr Balance(Key key, const ValuePtr& value, NodePtr l, NodePtr r) {
     const int hl = Height(l), hr = Height(r);
     if (hl > hr + 1) {
       if (Height(l->left) >= Height(l->right)) {  // single right rotation
@@ -192,7 +194,7 @@ class PersistentMap {
     }
     return Make(key, value, std::move(l), std::move(r));
   }
-  static NodePtr SetRec(const NodePtr& n, Key key, std::shared_ptr<const V> value, bool* inserted) {
+  static NodePtr SetRec(const NodePtr& n, Key key, ValuePtr value, bool* inserted) {
     if (!n) {
       *inserted = true;
       return Make(key, std::move(value), nullptr, nullptr);
@@ -207,7 +209,7 @@ class PersistentMap {
   // rebalanced on the way up (each level is off by at most 2).
   // l and r by value: the callers hand over subtrees they drop (a move
   // saves an atomic increment and decrement a node).
-  static NodePtr Join(NodePtr l, Key key, const std::shared_ptr<const V>& value, NodePtr r) {
+  static NodePtr Join(NodePtr l, Key key, const ValuePtr& value, NodePtr r) {
     const int hl = Height(l), hr = Height(r);
     if (hl > hr + 1)
       return Balance(l->key, l->value, l->left, Join(l->right, key, value, std::move(r)));

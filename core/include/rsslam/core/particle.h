@@ -131,6 +131,11 @@ struct Particle {
 // The first sighting of `id` the particle holds (in its table, not deleted),
 // or nullptr.
 const FirstSighting* HeldFirstSighting(const Particle& particle, int64_t id);
+// The same from what the caller already looked up: `sighting`, the entry
+// of the particle's table (first_sightings) for the id or nullptr, and
+// `unobserved`, the id's entry in the particle's unobserved list or nullptr.
+const FirstSighting* HeldFirstSighting(const FirstSightings& table, const FirstSighting* sighting,
+                                       const UnobservedLandmark* unobserved);
 
 // Read access to all of a particle's landmarks, the first sightings it holds
 // included (made on demand). For proposals, loop closure and outputs. Find's
