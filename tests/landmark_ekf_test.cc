@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
@@ -59,6 +60,56 @@ TEST(LandmarkEkf, JosephFormEqualsTheStandardFormInExactArithmetic) {
   EXPECT_LT((l.x - x_expected).norm(), 1e-10);
   EXPECT_NEAR(r.mahalanobis2, (z - pred.z).dot(S.inverse() * (z - pred.z)), 1e-9);
   EXPECT_NEAR(r.log_det_2pi_S, std::log(S.determinant()) + 3 * std::log(2 * M_PI), 1e-9);
+}
+
+// The written-out Cholesky of UpdateLandmark against the textbook update
+// with Eigen's general inverse, in 2 (mono) and 3 (stereo) dimensions, over
+// random landmarks; and no update when S is not positive definite.
+TEST(LandmarkEkf, UpdateMatchesTheTextbookFormulasInTwoAndThreeDimensions) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g;
+  for (int dim : {2, 3}) {
+    for (int trial = 0; trial < 200; ++trial) {
+      Landmark l;
+      l.x = Eigen::Vector3d(g(rng), g(rng), 5 + g(rng));
+      Eigen::Matrix3d A;
+      for (int i = 0; i < 9; ++i) A(i / 3, i % 3) = 0.2 * g(rng);
+      l.P = A * A.transpose() + 1e-3 * Eigen::Matrix3d::Identity();
+      Eigen::Matrix3d H, B;
+      for (int i = 0; i < 9; ++i) H(i / 3, i % 3) = 100 * g(rng);
+      for (int i = 0; i < 9; ++i) B(i / 3, i % 3) = g(rng);
+      const Eigen::Matrix3d R = B * B.transpose() + 0.5 * Eigen::Matrix3d::Identity();
+      const Eigen::Vector3d z_hat(g(rng), g(rng), g(rng));
+      const Eigen::Vector3d z = z_hat + 3 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+      const Eigen::MatrixXd Hd = H.topRows(dim), Rd = R.topLeftCorner(dim, dim);
+      const Eigen::VectorXd nu = (z - z_hat).head(dim);
+      const Eigen::MatrixXd S = Hd * l.P * Hd.transpose() + Rd;
+      const Eigen::MatrixXd S_inv = S.inverse();
+      const Eigen::MatrixXd K = l.P * Hd.transpose() * S_inv;
+      const Eigen::Vector3d x_expected = l.x + K * nu;
+      const Eigen::Matrix3d P_expected = (Eigen::Matrix3d::Identity() - K * Hd) * l.P;
+      const double m2 = nu.dot(S_inv * nu);
+      const EkfUpdateResult r = UpdateLandmark(&l, dim, z, z_hat, H, R);
+      ASSERT_TRUE(r.valid && r.updated) << "dim " << dim << " trial " << trial;
+      EXPECT_NEAR(r.mahalanobis2, m2, 1e-9 * std::max(1.0, m2));
+      EXPECT_NEAR(r.log_det_2pi_S, std::log(S.determinant()) + dim * std::log(2 * M_PI), 1e-9);
+      EXPECT_LT((l.x - x_expected).norm(), 1e-9 * std::max(1.0, x_expected.norm()));
+      EXPECT_LT((l.P - P_expected).norm(), 1e-8 * P_expected.norm());
+    }
+  }
+  // S = H P H^T + R with R negative definite enough: no information.
+  Landmark l;
+  l.P = 0.01 * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+  const Eigen::Vector3d x0 = l.x;
+  for (int dim : {2, 3}) {
+    const EkfUpdateResult r =
+        UpdateLandmark(&l, dim, Eigen::Vector3d(1, 2, 3), Eigen::Vector3d::Zero(), H,
+                       -Eigen::Matrix3d::Identity());
+    EXPECT_FALSE(r.valid);
+    EXPECT_FALSE(r.updated);
+    EXPECT_EQ(l.x, x0);
+  }
 }
 
 TEST(LandmarkEkf, GateRejectsOutliersWithoutChangingTheState) {

@@ -140,6 +140,43 @@ bool ConvertToXyz(Landmark* l) {
 
 namespace {
 
+// S = L L^T for a D x D symmetric S (D <= 3), written out: Eigen's LLT
+// takes its general blocked kernels even at fixed size, and FastSLAM makes
+// one of these per particle and measured feature, tens of thousands a KITTI
+// frame. False, as Eigen's LLT, when a pivot is not positive (S not
+// positive definite). The inverse and log det follow from L.
+template <int D>
+bool CholeskyInverse(const Eigen::Matrix<double, D, D>& S, Eigen::Matrix<double, D, D>* S_inv,
+                     double* log_det) {
+  Eigen::Matrix<double, D, D> L = Eigen::Matrix<double, D, D>::Zero();
+  double det_L = 1;
+  for (int j = 0; j < D; ++j) {
+    double d = S(j, j);
+    for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    if (!(d > 0)) return false;
+    L(j, j) = std::sqrt(d);
+    det_L *= L(j, j);
+    for (int i = j + 1; i < D; ++i) {
+      double v = S(i, j);
+      for (int k = 0; k < j; ++k) v -= L(i, k) * L(j, k);
+      L(i, j) = v / L(j, j);
+    }
+  }
+  // L^-1 by forward substitution (lower triangular), then S^-1 = L^-T L^-1.
+  Eigen::Matrix<double, D, D> Li = Eigen::Matrix<double, D, D>::Zero();
+  for (int j = 0; j < D; ++j) {
+    Li(j, j) = 1 / L(j, j);
+    for (int i = j + 1; i < D; ++i) {
+      double v = 0;
+      for (int k = j; k < i; ++k) v -= L(i, k) * Li(k, j);
+      Li(i, j) = v / L(i, i);
+    }
+  }
+  *S_inv = Li.transpose() * Li;
+  *log_det = 2 * std::log(det_L);
+  return true;
+}
+
 template <int D>
 EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
                             const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H3,
@@ -155,18 +192,16 @@ EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
   EkfUpdateResult result;
   result.innovation.head<D>() = nu;
   result.S.topLeftCorner<D, D>() = S;
-  Eigen::LLT<MatD> llt(S);
-  if (llt.info() != Eigen::Success) return result;
-  result.valid = true;
-  const VecD Sinv_nu = llt.solve(nu);
-  result.mahalanobis2 = nu.dot(Sinv_nu);
-  const MatD L = llt.matrixL();
+  MatD S_inv;
   double log_det = 0;
-  for (int i = 0; i < D; ++i) log_det += 2.0 * std::log(L(i, i));
+  if (!CholeskyInverse<D>(S, &S_inv, &log_det)) return result;
+  result.valid = true;
+  result.mahalanobis2 = nu.dot(S_inv * nu);
   result.log_det_2pi_S = log_det + D * std::log(2.0 * M_PI);
   if (!(result.mahalanobis2 <= gate)) return result;
-  const Eigen::Matrix<double, 3, D> K = llt.solve(PHt.transpose()).transpose();
+  const Eigen::Matrix<double, 3, D> K = PHt * S_inv;
   l->x += K * nu;
+  // Joseph form: stays symmetric positive semi-definite under rounding.
   const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
   Eigen::Matrix3d P = IKH * l->P * IKH.transpose() + K * R * K.transpose();
   l->P = 0.5 * (P + P.transpose());
