@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <iostream>
 #include <filesystem>
 #include <fstream>
 #include <array>
@@ -10,6 +11,7 @@
 #include <random>
 
 #include "rsslam/core/errors.h"
+#include "rsslam/core/hamming.h"
 #include "rsslam/frontends/features.h"
 #include "rsslam/frontends/image_io.h"
 #include "rsslam/vocab/vocabulary.h"
@@ -124,6 +126,42 @@ TEST(Descriptors, HammingAndNearestMatchANaiveCount) {
   double d = 0;
   EXPECT_EQ(NearestRow(DescriptorType::kBinary256, rows.row(0), 37, q, &d), naive_best);
   EXPECT_EQ(d, naive_d);
+}
+
+// Every kernel this CPU has gives the naive count, for 256-bit and wider
+// rows and for row counts around the AVX-512 kernel's blocks of 8.
+TEST(Descriptors, EveryHammingKernelMatchesANaiveCount) {
+  std::mt19937_64 rng(5);
+  int kernels_run = 0;
+  for (HammingKernel kernel :
+       {HammingKernel::kGeneric, HammingKernel::kPopcnt, HammingKernel::kAvx512}) {
+    if (!HammingKernelSupported(kernel)) {
+      std::cout << "[ SKIPPED ] kernel " << ToString(kernel) << ": not on this CPU\n";
+      EXPECT_THROW(HammingDistancesWith(kernel, nullptr, 0, 4, nullptr, nullptr),
+                   std::invalid_argument);
+      continue;
+    }
+    ++kernels_run;
+    for (int words : {4, 8}) {
+      for (int n : {0, 1, 7, 8, 9, 16, 23, 64, 101}) {
+        std::vector<uint64_t> rows(size_t(n) * words), q(words);
+        for (auto& w : rows) w = rng();
+        for (auto& w : q) w = rng();
+        if (n > 3) rows[3 * words] = q[0];  // a zero word
+        std::vector<uint32_t> out(n, 12345);
+        HammingDistancesWith(kernel, rows.data(), n, words, q.data(), out.data());
+        for (int i = 0; i < n; ++i) {
+          uint32_t d = 0;
+          for (int w = 0; w < words; ++w)
+            for (int bit = 0; bit < 64; ++bit) d += ((rows[size_t(i) * words + w] ^ q[w]) >> bit) & 1;
+          ASSERT_EQ(out[i], d) << ToString(kernel) << " words " << words << " n " << n << " row " << i;
+        }
+      }
+    }
+  }
+  EXPECT_GE(kernels_run, 1);
+  EXPECT_TRUE(HammingKernelSupported(HammingKernelInUse()));
+  std::cout << "Hamming kernel in use: " << ToString(HammingKernelInUse()) << "\n";
 }
 
 TEST(VocabularyTree, BinaryClustersRecoveredAndTreeShapeBounded) {

@@ -1,6 +1,12 @@
 #include "rsslam/core/hamming.h"
 
 #include <limits>
+#include <stdexcept>
+#include <string>
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 namespace rsslam {
 namespace {
@@ -45,7 +51,7 @@ RSSLAM_INLINE void Distances(const uint64_t* rows, int n, int words, const uint6
 #undef RSSLAM_INLINE
 
 struct Kernels {
-  bool popcnt;
+  HammingKernel kind;
   uint32_t (*distance256)(const uint64_t*, const uint64_t*);
   int (*nearest256)(const uint64_t*, int, const uint64_t*, uint32_t*);
   void (*distances)(const uint64_t*, int, int, const uint64_t*, uint32_t*);
@@ -58,8 +64,10 @@ int Nearest256Generic(const uint64_t* rows, int n, const uint64_t* q, uint32_t* 
 void DistancesGeneric(const uint64_t* rows, int n, int words, const uint64_t* q, uint32_t* out) {
   Distances(rows, n, words, q, out);
 }
+const Kernels kGeneric = {HammingKernel::kGeneric, Distance256Generic, Nearest256Generic,
+                          DistancesGeneric};
 
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#if defined(__GNUC__) && defined(__x86_64__)
 #define RSSLAM_POPCNT __attribute__((target("popcnt")))
 RSSLAM_POPCNT uint32_t Distance256Popcnt(const uint64_t* a, const uint64_t* b) {
   return Distance256(a, b);
@@ -72,19 +80,78 @@ RSSLAM_POPCNT void DistancesPopcnt(const uint64_t* rows, int n, int words, const
   Distances(rows, n, words, q, out);
 }
 #undef RSSLAM_POPCNT
+const Kernels kPopcnt = {HammingKernel::kPopcnt, Distance256Popcnt, Nearest256Popcnt,
+                         DistancesPopcnt};
 
-Kernels Choose() {
+// 256-bit rows, 8 at a time: 4 registers of 2 rows XORed with q and counted
+// per word, then the 4 words of each row summed by two rounds of pairwise
+// adds across registers. The frontend's matcher computes a distance for
+// every (feature, active track) pair, millions a KITTI frame.
+#define RSSLAM_AVX512 __attribute__((target("popcnt,avx512f,avx512vpopcntdq")))
+// Per-word counts of two rows against q (in both halves of qq).
+RSSLAM_AVX512 inline __attribute__((always_inline)) __m512i Count2(const uint64_t* two_rows,
+                                                                   __m512i qq) {
+  return _mm512_popcnt_epi64(_mm512_xor_si512(_mm512_loadu_si512(two_rows), qq));
+}
+// The sums of adjacent words of the concatenation a, b.
+RSSLAM_AVX512 inline __attribute__((always_inline)) __m512i PairSums(__m512i a, __m512i b) {
+  const __m512i even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);  // index bit 3: b
+  const __m512i odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+  return _mm512_add_epi64(_mm512_permutex2var_epi64(a, even, b),
+                          _mm512_permutex2var_epi64(a, odd, b));
+}
+RSSLAM_AVX512 void DistancesAvx512(const uint64_t* rows, int n, int words, const uint64_t* q,
+                                   uint32_t* out) {
+  if (words != 4) {
+    Distances(rows, n, words, q, out);
+    return;
+  }
+  // (set and maskz rather than broadcast and cvt: GCC 12's headers for those
+  // warn of an uninitialised operand)
+  const __m512i qq = _mm512_setr_epi64(q[0], q[1], q[2], q[3], q[0], q[1], q[2], q[3]);
+  int i = 0;
+  for (; i + 8 <= n; i += 8, rows += 32) {
+    // Word pairs of rows i..i+3, then of rows i+4..i+7; then whole rows.
+    const __m512i p = PairSums(Count2(rows, qq), Count2(rows + 8, qq));
+    const __m512i r = PairSums(p, PairSums(Count2(rows + 16, qq), Count2(rows + 24, qq)));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), _mm512_maskz_cvtepi64_epi32(0xFF, r));
+  }
+  for (; i < n; ++i, rows += 4) out[i] = Distance256(rows, q);
+}
+#undef RSSLAM_AVX512
+const Kernels kAvx512 = {HammingKernel::kAvx512, Distance256Popcnt, Nearest256Popcnt,
+                         DistancesAvx512};
+
+bool Supported(HammingKernel kind) {
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("popcnt"))
-    return {true, Distance256Popcnt, Nearest256Popcnt, DistancesPopcnt};
-  return {false, Distance256Generic, Nearest256Generic, DistancesGeneric};
+  switch (kind) {
+    case HammingKernel::kGeneric: return true;
+    case HammingKernel::kPopcnt: return __builtin_cpu_supports("popcnt");
+    case HammingKernel::kAvx512:
+      return __builtin_cpu_supports("popcnt") && __builtin_cpu_supports("avx512f") &&
+             __builtin_cpu_supports("avx512vpopcntdq");
+  }
+  return false;
+}
+const Kernels& KernelsOf(HammingKernel kind) {
+  switch (kind) {
+    case HammingKernel::kGeneric: return kGeneric;
+    case HammingKernel::kPopcnt: return kPopcnt;
+    case HammingKernel::kAvx512: return kAvx512;
+  }
+  return kGeneric;
 }
 #else
-Kernels Choose() { return {false, Distance256Generic, Nearest256Generic, DistancesGeneric}; }
+bool Supported(HammingKernel kind) { return kind == HammingKernel::kGeneric; }
+const Kernels& KernelsOf(HammingKernel) { return kGeneric; }
 #endif
 
 const Kernels& Get() {
-  static const Kernels kernels = Choose();
+  static const Kernels& kernels = []() -> const Kernels& {
+    for (HammingKernel k : {HammingKernel::kAvx512, HammingKernel::kPopcnt})
+      if (Supported(k)) return KernelsOf(k);
+    return kGeneric;
+  }();
   return kernels;
 }
 
@@ -102,6 +169,25 @@ void HammingDistances(const uint64_t* rows, int n, int words, const uint64_t* q,
   Get().distances(rows, n, words, q, out);
 }
 
-bool HammingUsesPopcnt() { return Get().popcnt; }
+const char* ToString(HammingKernel kernel) {
+  switch (kernel) {
+    case HammingKernel::kGeneric: return "generic";
+    case HammingKernel::kPopcnt: return "popcnt";
+    case HammingKernel::kAvx512: return "avx512_vpopcntdq";
+  }
+  return "?";
+}
+
+HammingKernel HammingKernelInUse() { return Get().kind; }
+
+bool HammingKernelSupported(HammingKernel kernel) { return Supported(kernel); }
+
+void HammingDistancesWith(HammingKernel kernel, const uint64_t* rows, int n, int words,
+                          const uint64_t* q, uint32_t* out) {
+  if (!Supported(kernel))
+    throw std::invalid_argument(std::string("Hamming kernel not supported by this CPU: ") +
+                                ToString(kernel));
+  KernelsOf(kernel).distances(rows, n, words, q, out);
+}
 
 }  // namespace rsslam

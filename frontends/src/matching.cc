@@ -160,19 +160,30 @@ class BinaryLinearIndex : public DescriptorIndex {
           }
         }
       }
-      // Insertion into the k best (k is a handful), in integers: once k are
-      // in, most rows fail the one comparison with the k-th.
+      // Insertion into the k best (k is a handful), in integers. Once k are
+      // in, most rows fail the comparison with the k-th: a block of rows is
+      // tested at once (vectorised) and entered only when one passes.
       best.clear();
-      for (int j = 0; j < rows_; ++j) {
-        const uint32_t dj = d[j];
-        if (static_cast<int>(best.size()) == k && !(dj < best.back().first)) continue;
-        if (static_cast<int>(best.size()) < k) best.emplace_back(dj, j);
-        int pos = static_cast<int>(best.size()) - 1;
-        while (pos > 0 && dj < best[pos - 1].first) {
-          best[pos] = best[pos - 1];
-          --pos;
+      constexpr int kBlock = 16;
+      for (int start = 0; start < rows_; start += kBlock) {
+        const int end = std::min(rows_, start + kBlock);
+        if (static_cast<int>(best.size()) == k) {
+          const uint32_t kth = best.back().first;
+          bool any = false;
+          for (int j = start; j < end; ++j) any |= d[j] < kth;
+          if (!any) continue;
         }
-        best[pos] = {dj, j};
+        for (int j = start; j < end; ++j) {
+          const uint32_t dj = d[j];
+          if (static_cast<int>(best.size()) == k && !(dj < best.back().first)) continue;
+          if (static_cast<int>(best.size()) < k) best.emplace_back(dj, j);
+          int pos = static_cast<int>(best.size()) - 1;
+          while (pos > 0 && dj < best[pos - 1].first) {
+            best[pos] = best[pos - 1];
+            --pos;
+          }
+          best[pos] = {dj, j};
+        }
       }
       out[i].reserve(best.size());
       for (const auto& [dist, j] : best) out[i].push_back({j, static_cast<float>(dist)});

@@ -1,9 +1,9 @@
 // Hamming distances between binary descriptors stored as 64-bit words (ORB:
 // 256 bits, 4 words), for the vocabulary tree and the frontend's matcher.
-// The popcnt instruction is used where the CPU reports it, chosen at run
-// time: the build stays generic x86-64 (no -march flag; see
-// third_party_notes.md), and without it the compiler's popcount is a
-// bit-twiddling sequence several times slower.
+// The kernels are chosen at run time from what the CPU reports: the build
+// stays generic x86-64 (no -march flag; see third_party_notes.md), where the
+// compiler's popcount is a bit-twiddling sequence several times slower than
+// the popcnt instruction, and AVX-512's vpopcntq counts 8 words at once.
 #pragma once
 
 #include <cstdint>
@@ -21,7 +21,18 @@ int NearestHamming256(const uint64_t* rows, int n, const uint64_t* q, uint32_t* 
 // stored contiguously.
 void HammingDistances(const uint64_t* rows, int n, int words, const uint64_t* q, uint32_t* out);
 
-// Whether the popcnt kernels are in use (reported by the benchmarks).
-bool HammingUsesPopcnt();
+enum class HammingKernel {
+  kGeneric,  // the compiler's popcount for generic x86-64
+  kPopcnt,   // the popcnt instruction
+  kAvx512,   // HammingDistances of 256-bit rows with AVX-512 VPOPCNTDQ, 8 rows at once
+};
+const char* ToString(HammingKernel kernel);
+// The best kernel this CPU has: the one the functions above use.
+HammingKernel HammingKernelInUse();
+bool HammingKernelSupported(HammingKernel kernel);
+// HammingDistances with a given kernel (tests: every kernel gives the same
+// distances). Throws std::invalid_argument when the CPU lacks it.
+void HammingDistancesWith(HammingKernel kernel, const uint64_t* rows, int n, int words,
+                          const uint64_t* q, uint32_t* out);
 
 }  // namespace rsslam
