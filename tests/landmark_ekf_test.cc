@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include "rsslam/core/landmark.h"
@@ -109,6 +110,15 @@ TEST(LandmarkEkf, UpdateMatchesTheTextbookFormulasInTwoAndThreeDimensions) {
     EXPECT_FALSE(r.valid);
     EXPECT_FALSE(r.updated);
     EXPECT_EQ(l.x, x0);
+  }
+  // A NaN in S (here from P) is no information either, not a NaN likelihood.
+  Landmark bad;
+  bad.P(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  for (int dim : {2, 3}) {
+    const EkfUpdateResult r = UpdateLandmark(&bad, dim, Eigen::Vector3d(1, 2, 3),
+                                             Eigen::Vector3d::Zero(), H, Eigen::Matrix3d::Identity());
+    EXPECT_FALSE(r.valid);
+    EXPECT_FALSE(r.updated);
   }
 }
 

@@ -69,7 +69,7 @@ TEST(Matching, LshFindsPerturbedCopiesOfBinaryDescriptors) {
   }
 }
 
-// The linear binary index (popcnt kernels) against OpenCV's brute-force
+// The linear binary index (core/hamming.h kernels) against OpenCV's brute-force
 // Hamming distances: the k nearest by distance, ties to the lower index, also
 // for a width that is not a whole number of 64-bit words (AKAZE: 61 bytes).
 TEST(Matching, LinearBinaryIndexGivesTheExactKNearest) {

@@ -140,11 +140,14 @@ bool ConvertToXyz(Landmark* l) {
 
 namespace {
 
-// S = L L^T for a D x D symmetric S (D <= 3), written out: Eigen's LLT
-// takes its general blocked kernels even at fixed size, and FastSLAM makes
-// one of these per particle and measured feature, tens of thousands a KITTI
-// frame. False, as Eigen's LLT, when a pivot is not positive (S not
-// positive definite). The inverse and log det follow from L.
+// S = L L^T for a D x D symmetric S (D <= 3), written out: Eigen's LLT at
+// fixed size still goes through runtime-sized blocks and a general
+// triangular solve for a matrix right-hand side, and FastSLAM makes one of
+// these per particle and measured feature, tens of thousands a KITTI frame.
+// False when a pivot is not positive (S not positive definite), as Eigen's
+// LLT, and also when it is NaN, where Eigen reports success. The inverse and
+// log det follow from L; det L as one product is fine for pixel-unit S (it
+// would underflow only with pivots near 1e-100).
 template <int D>
 bool CholeskyInverse(const Eigen::Matrix<double, D, D>& S, Eigen::Matrix<double, D, D>* S_inv,
                      double* log_det) {

@@ -15,6 +15,7 @@
 
 #include "command.h"
 #include "rsslam/core/errors.h"
+#include "rsslam/core/hamming.h"
 #include "rsslam/frontends/dataset.h"
 #include "rsslam/frontends/frontend.h"
 
@@ -67,7 +68,8 @@ std::vector<std::string> Run(bool quick) {
                                            "filter", "stereo", "depth", "total"};
   std::vector<std::string> rows;
   std::printf("frontend: per-frame stage times (ms), median / p90; paper = Munoz et al. on a "
-              "Core2 Duo at 640x480, target = paper / 10\n");
+              "Core2 Duo at 640x480, target = paper / 10; Hamming kernel %s\n",
+              ToString(HammingKernelInUse()));
   std::printf("%-32s %-9s %6s %8s %8s %-13s %8s %8s %s\n", "sequence", "stage", "frames", "median",
               "p90", "paper", "paper_ms", "target", "");
   for (const Case& c : cases) {

@@ -21,6 +21,7 @@
 
 #include "command.h"
 #include "rsslam/core/errors.h"
+#include "rsslam/core/hamming.h"
 #include "rsslam/experiments/config.h"
 #include "rsslam/experiments/runner.h"
 
@@ -82,7 +83,8 @@ std::vector<std::string> Run(bool quick) {
   const int reps = quick ? 1 : 3;
   const fs::path tmp = fs::temp_directory_path() / ("rsslam_bench_pipeline_" + std::to_string(getpid()));
   std::printf("pipeline: rsslam run end to end, 100 particles, FastSLAM on 2 threads, %d "
-              "interleaved run(s) a case, medians\n", reps);
+              "interleaved run(s) a case, medians; Hamming kernel %s\n",
+              reps, ToString(HammingKernelInUse()));
   std::vector<std::vector<double>> fps(cases.size()), ms(cases.size()), cpu(cases.size());
   std::vector<size_t> frames(cases.size(), 0);
   for (int rep = 0; rep < reps; ++rep) {

@@ -112,7 +112,7 @@ class FlannIndex : public DescriptorIndex {
 };
 
 // Exact k nearest neighbours of binary rows by a linear scan with the
-// popcnt kernels of core/hamming.h. FLANN's linear index computes the same
+// kernels of core/hamming.h (popcnt or AVX-512, chosen at run time). FLANN's linear index computes the same
 // distances with a bit-twiddling popcount (a generic x86-64 build has no popcnt
 // instruction) and was a quarter of a KITTI run's time. Ties: lower index first.
 class BinaryLinearIndex : public DescriptorIndex {
@@ -162,15 +162,16 @@ class BinaryLinearIndex : public DescriptorIndex {
       }
       // Insertion into the k best (k is a handful), in integers. Once k are
       // in, most rows fail the comparison with the k-th: a block of rows is
-      // tested at once (vectorised) and entered only when one passes.
+      // tested at once (a vectorised compare) and entered only when one passes.
       best.clear();
       constexpr int kBlock = 16;
       for (int start = 0; start < rows_; start += kBlock) {
         const int end = std::min(rows_, start + kBlock);
         if (static_cast<int>(best.size()) == k) {
-          const uint32_t kth = best.back().first;
-          bool any = false;
-          for (int j = start; j < end; ++j) any |= d[j] < kth;
+          // As int32 (distances are at most 64 a word): SSE2 compares signed.
+          const int32_t kth = static_cast<int32_t>(best.back().first);
+          int32_t any = 0;
+          for (int j = start; j < end; ++j) any |= static_cast<int32_t>(d[j]) < kth;
           if (!any) continue;
         }
         for (int j = start; j < end; ++j) {

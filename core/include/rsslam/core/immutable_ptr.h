@@ -2,9 +2,9 @@
 // allocation (intrusive): what the persistent landmark maps are made of.
 //
 // Against std::shared_ptr: one count, not a control block with a second
-// (weak) count and a virtual dispose; freeing the last reference takes one
-// atomic operation or none, not two; and the pointer is 8 bytes, not 16, in
-// every tree node. The object is built in place and never changes, so many
+// (weak) count and a virtual dispose called through it; and the pointer is
+// 8 bytes, not 16, in every tree node. Freeing the last reference takes no
+// atomic write (the count-of-one fast path, as libstdc++'s since GCC 12). The object is built in place and never changes, so many
 // threads may read it and copy or drop pointers to it at once (the count is
 // atomic).
 #pragma once

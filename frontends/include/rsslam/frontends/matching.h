@@ -1,7 +1,7 @@
 // Descriptor matching through FLANN (issue 6, item 2), kept behind our own
 // small interface (STYLE.md rule 12): an LSH index for binary descriptors
 // (Hamming), a KD-tree forest for float descriptors (L2), or an exact linear
-// scan (FLANN's for float rows, a popcnt one of ours for binary rows);
+// scan (FLANN's for float rows, ours for binary rows: core/hamming.h);
 // k-nearest-neighbour search and Lowe's ratio test.
 #pragma once
 
