@@ -22,6 +22,12 @@ if(RSSLAM_JEMALLOC AND NOT RSSLAM_SANITIZE AND NOT RSSLAM_FUZZ)
     message(STATUS "jemalloc not found (libjemalloc-dev): the rsslam tool uses glibc's malloc")
   endif()
 endif()
+# libdeflate decodes the datasets' grey PNGs about twice as fast as libpng's
+# zlib (frontends/image_io.h). Optional: without it cv::imdecode does.
+pkg_check_modules(LIBDEFLATE IMPORTED_TARGET libdeflate)
+if(NOT LIBDEFLATE_FOUND)
+  message(STATUS "libdeflate not found (libdeflate-dev): PNGs are decoded by OpenCV")
+endif()
 if(RSSLAM_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

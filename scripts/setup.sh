@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(
   g++ make cmake pkg-config git ca-certificates
   libeigen3-dev libopencv-dev libopencv-contrib-dev libopengv-dev
-  libflann-dev liblz4-dev libceres-dev libyaml-cpp-dev libcli11-dev libjemalloc-dev
+  libflann-dev liblz4-dev libceres-dev libyaml-cpp-dev libcli11-dev libjemalloc-dev libdeflate-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-matplotlib python3-numpy
 )

@@ -5,6 +5,7 @@
 
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 namespace rsslam {
 
@@ -18,5 +19,14 @@ enum class ImageKind {
 // truncated PNGs, which OpenCV may otherwise decode partly), or is not of the
 // expected kind (e.g. an 8-bit image where 16-bit depth was expected).
 cv::Mat LoadImage(const std::string& path, ImageKind kind);
+
+// The PNGs of KITTI and EuRoC (8-bit grey, not interlaced) decoded without
+// libpng: zlib data through libdeflate, then the scanline filters. Through
+// cv::imdecode most of a KITTI image's decoding time was zlib's inflate.
+// False (out untouched) for anything else, or when built without
+// libdeflate (FastPngDecoding()): LoadImage then uses cv::imdecode and its
+// checks. Every chunk's CRC is checked.
+bool DecodeGrayPng(const std::vector<unsigned char>& bytes, cv::Mat* out);
+bool FastPngDecoding();
 
 }  // namespace rsslam
