@@ -24,11 +24,15 @@ std::vector<unsigned char> ReadBytes(const std::string& path) {
                                     std::istreambuf_iterator<char>());
 }
 
+bool IsPng(const std::vector<unsigned char>& bytes) {
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  return bytes.size() >= 8 && std::equal(kSignature, kSignature + 8, bytes.begin());
+}
+
 // A PNG ends with an IEND chunk; libpng through OpenCV warns but still
 // returns a partly decoded image for a truncated file, so check it here.
 bool IsTruncatedPng(const std::vector<unsigned char>& bytes) {
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (bytes.size() < 8 || !std::equal(kSignature, kSignature + 8, bytes.begin())) return false;
+  if (!IsPng(bytes)) return false;
   static const unsigned char kIend[8] = {'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
   return bytes.size() < 20 || !std::equal(kIend, kIend + 8, bytes.end() - 8);
 }
@@ -84,8 +88,7 @@ bool DecodeGrayPng(const std::vector<unsigned char>& bytes, cv::Mat* out) {
   (void)out;
   return false;
 #else
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (bytes.size() < 8 || !std::equal(kSignature, kSignature + 8, bytes.begin())) return false;
+  if (!IsPng(bytes)) return false;
   uint32_t width = 0, height = 0;
   // Per thread and kept: fresh half-megabyte buffers an image cost more in
   // page faults than the inflate.
