@@ -140,12 +140,14 @@ TEST(ProposalOptions, DefaultsAreValidAndBadValuesAreRejected) {
 class EveryProposal : public ::testing::TestWithParam<ProposalType> {};
 
 // The properties the filter relies on, for every proposal by name.
-TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
-  const ProposalType type = GetParam();
+// Samples finite and deterministic, log_q their density, near the truth.
+void CheckSamplesAndDensity(ProposalType type, bool map_update) {
   const int k = 12;
   const Scene scene = MakeScene(SensorFor(type), TrajectoryProfile::kSmooth, k + 1, 3);
   const auto slam = WarmUp(scene, k);
-  const auto proposal = CreateProposal(type, TestOptions(scene));
+  ProposalOptions options = TestOptions(scene);
+  options.ransac.map_update = map_update;
+  const auto proposal = CreateProposal(type, options);
   EXPECT_EQ(proposal->name(), ToString(type));
   const ProposalContext context = ContextFor(scene, *slam, k);
   proposal->Prepare(context);
@@ -239,8 +241,10 @@ TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
   }
   std::nth_element(et.begin(), et.begin() + n / 2, et.end());
   std::nth_element(er.begin(), er.begin() + n / 2, er.end());
-  std::cout << ToString(type) << ": integral of g " << integral << ", median error " << et[n / 2]
-            << " m, " << er[n / 2] << " deg, hypotheses " << proposal->stats().num_hypotheses << "\n";
+  std::cout << ToString(type) << (map_update ? " (map_update)" : "") << ": integral of g " << integral
+            << ", median error " << et[n / 2] << " m, " << er[n / 2] << " deg, hypotheses "
+            << proposal->stats().num_hypotheses << ", mixture components "
+            << (mixture ? mixture->size() : 1) << "\n";
   // The baseline is as wide as its acceleration noise (MonoSLAM's 6 rad/s^2:
   // 0.9 deg a frame per axis).
   const bool baseline = type == ProposalType::kConstantVelocity;
@@ -248,7 +252,26 @@ TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
   EXPECT_LT(er[n / 2], baseline ? 3.0 : 0.5) << ToString(type);
 }
 
+TEST_P(EveryProposal, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
+  CheckSamplesAndDensity(GetParam(), /*map_update=*/false);
+}
+
 INSTANTIATE_TEST_SUITE_P(ByName, EveryProposal, ::testing::ValuesIn(AllProposalTypes()),
+                         [](const ::testing::TestParamInfo<ProposalType>& info) {
+                           return std::string(ToString(info.param));
+                         });
+
+// The same with map_update: the hypotheses' mixture updated by the
+// particle's landmarks is what is sampled, and log_q is its density.
+class EveryRansacProposalWithMapUpdate : public ::testing::TestWithParam<ProposalType> {};
+
+TEST_P(EveryRansacProposalWithMapUpdate, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
+  CheckSamplesAndDensity(GetParam(), /*map_update=*/true);
+}
+
+INSTANTIATE_TEST_SUITE_P(ByName, EveryRansacProposalWithMapUpdate,
+                         ::testing::Values(ProposalType::kRsMono5pt, ProposalType::kRsMono5ptSingle,
+                                           ProposalType::kRsStereo3pt, ProposalType::kRsStereo3ptSingle),
                          [](const ::testing::TestParamInfo<ProposalType>& info) {
                            return std::string(ToString(info.param));
                          });
@@ -513,6 +536,63 @@ TEST(ImuProposal, NoiseFreeImuPredictsTheTruePose) {
   proposal.Prepare(c);
   EXPECT_EQ(proposal.stats().degeneracy, "no_imu");
   EXPECT_TRUE(SameBits(proposal.Density(p).mean(0), cv));
+}
+
+// The update of a mixture prior (map_update): a hypothesis 5 degrees off,
+// heavier than the right one, neither sets the linearisation nor keeps its
+// weight; the right one's posterior is the one-component update's, bit for
+// bit.
+TEST(UpdatePoseWithLandmarks, MixturePosteriorFollowsTheMapNotThePriorWeights) {
+  const int k = 6;
+  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
+  const auto slam = WarmUp(scene, k);
+  const Particle& p = slam->particles()[0];
+  const ProposalContext c = ContextFor(scene, *slam, k);
+  const SE3& truth = scene.truth[k].T_w_c;
+  Vector6d near_offset, far_offset, prior_std;
+  near_offset << 0.02, -0.015, 0.01, 0.0005, -0.0004, 0.0003;
+  far_offset << 0.0, 0.0, 0.0, 0.0, 5.0 * M_PI / 180, 0.0;
+  prior_std << 0.03, 0.03, 0.03, 0.002, 0.002, 0.002;
+  const Matrix6d S = prior_std.cwiseAbs2().asDiagonal();
+  const SE3 T_near = truth * SE3::Exp(near_offset), T_far = truth * SE3::Exp(far_offset);
+  SE3GaussianMixture prior, near_only;
+  prior.Add(T_far, S, 0.6);
+  prior.Add(T_near, S, 0.4);
+  near_only.Add(T_near, S, 1.0);
+  const PoseUpdateOptions options;
+  int used = 0, used_near = 0;
+  const SE3GaussianMixture q = UpdatePoseWithLandmarks(p, prior, c, options, &used);
+  const SE3GaussianMixture q_near = UpdatePoseWithLandmarks(p, near_only, c, options, &used_near);
+  EXPECT_GT(used, 50);
+  EXPECT_EQ(used, used_near) << "the same linearisation, so the same gate";
+  ASSERT_GE(q.size(), 1u);
+  // The component near the truth carries the weight.
+  double total = 0, near_weight = 0;
+  size_t near_index = 0;
+  for (size_t j = 0; j < q.size(); ++j) {
+    total += q.weight(j);
+    if (RotationAngle(q.mean(j).rotation().transpose() * truth.rotation()) < M_PI / 180) {
+      near_weight += q.weight(j);
+      near_index = j;
+    }
+  }
+  EXPECT_GT(near_weight / total, 0.999);
+  EXPECT_TRUE(SameBits(q.mean(near_index), q_near.mean(0)));
+  EXPECT_EQ(q.covariance(near_index), q_near.covariance(0));
+  // The update moved it towards the truth, and narrowed it.
+  EXPECT_LT((q_near.mean(0).translation() - truth.translation()).norm(),
+            0.5 * (T_near.translation() - truth.translation()).norm());
+  EXPECT_LT(q_near.covariance(0).trace(), 0.5 * S.trace());
+  // No landmarks found: the prior, floored, and used = 0.
+  ProposalContext none = c;
+  const std::vector<int64_t> unknown_ids(scene.frames[k].features.size(), -5);
+  none.landmark_ids = &unknown_ids;
+  const SE3GaussianMixture q_none = UpdatePoseWithLandmarks(p, prior, none, options, &used);
+  EXPECT_EQ(used, 0);
+  ASSERT_EQ(q_none.size(), 2u);
+  EXPECT_TRUE(SameBits(q_none.mean(0), T_far));
+  EXPECT_DOUBLE_EQ(q_none.weight(0), 0.6);
+  EXPECT_THROW(UpdatePoseWithLandmarks(p, SE3GaussianMixture(), c, options), std::invalid_argument);
 }
 
 // FastSLAM 2.0 updates its prior with the frame's measurements of the

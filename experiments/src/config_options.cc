@@ -104,12 +104,17 @@ void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
   b.CheckValid(o);
 }
 
-void BindFastSlam2Options(Binder& b, FastSlam2Options* o) {
-  b.Section("prior", &o->prior, BindConstantVelocityOptions);
+void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o) {
   b.Field("iterations", &o->iterations, "Gauss-Newton iterations");
   b.Field("gate_chi2_2dof", &o->gate_chi2_2dof);
   b.Field("gate_chi2_3dof", &o->gate_chi2_3dof);
   b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
+  b.CheckValid(o);
+}
+
+void BindFastSlam2Options(Binder& b, FastSlam2Options* o) {
+  b.Section("prior", &o->prior, BindConstantVelocityOptions);
+  BindPoseUpdateOptions(b, o);
   b.CheckValid(o);
 }
 
@@ -188,6 +193,10 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);
+  b.Field("map_update", &o->map_update,
+          "rs_mono_5pt* / rs_stereo_3pt*: the drawn hypothesis updated by the particle's landmarks "
+          "(FastSLAM 2.0) before the pose is drawn");
+  b.Section("pose_update", &o->pose_update, BindPoseUpdateOptions, "the update of map_update");
   b.CheckValid(o);
 }
 

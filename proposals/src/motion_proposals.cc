@@ -133,13 +133,16 @@ PoseSample ConstantVelocityProposal::Sample(const ParticleView& view, CounterRng
 
 // ---------------------------------------------------------------------------
 
-bool FastSlam2Options::IsValid(std::string* error) const {
-  if (!prior.IsValid(error)) return false;
+bool PoseUpdateOptions::IsValid(std::string* error) const {
   if (iterations < 1 || min_measurements < 1 || !(gate_chi2_2dof > 0) || !(gate_chi2_3dof > 0)) {
-    if (error) *error = "fastslam2: iterations and min_measurements must be >= 1, gates positive";
+    if (error) *error = "pose update: iterations and min_measurements must be >= 1, gates positive";
     return false;
   }
   return true;
+}
+
+bool FastSlam2Options::IsValid(std::string* error) const {
+  return prior.IsValid(error) && PoseUpdateOptions::IsValid(error);
 }
 
 MotionPrior ConstantVelocityPrior(const ConstantVelocityOptions& options) {
@@ -169,8 +172,19 @@ void FastSlam2Proposal::Prepare(const ProposalContext& context) {
   }
 }
 
+namespace {
+
+SE3GaussianMixture OneComponent(const GaussianPosePrior& p) {
+  SE3GaussianMixture q;
+  q.Add(p.T_mean, p.S, 1.0);
+  return q;
+}
+
+}  // namespace
+
 SE3GaussianMixture FastSlam2Proposal::Density(const Particle& particle, int* used_out) const {
-  return Update(particle, prior_(particle, context_), used_out);
+  return UpdatePoseWithLandmarks(particle, OneComponent(prior_(particle, context_)), context_, options_,
+                                 used_out);
 }
 
 namespace {
@@ -216,60 +230,175 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
   return used;
 }
 
+// The robust log-likelihood of the measurements at pose T (Q = H_l P H_l^T
+// + R, each squared distance capped at the gate), as FastSLAM weighs.
+template <int D>
+double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
+                           const std::vector<PoseMeasurement>& measurements, const SE3& T, double gate) {
+  using MatD = Eigen::Matrix<double, D, D>;
+  double sum = 0;
+  for (const PoseMeasurement& m : measurements) {
+    const Prediction pred = Predict(sensor, *m.landmark, T);
+    if (!pred.valid) {
+      sum -= 0.5 * gate;
+      continue;
+    }
+    const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
+    const MatD Q = Hl * m.landmark->P * Hl.transpose() + sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
+    const Eigen::Matrix<double, D, 1> r = (m.z - pred.z).head<D>();
+    const Eigen::LDLT<MatD> Q_ldlt(Q);
+    if (Q_ldlt.info() != Eigen::Success) continue;
+    sum -= 0.5 * (std::min(r.dot(Q_ldlt.solve(r)), gate) + Q_ldlt.vectorD().array().log().sum());
+  }
+  return sum;
+}
+
+// Where the update linearises a mixture (and so which measurements pass the
+// gate): the components are grouped, heaviest first, with those within 1
+// degree and a fifth of the step (previous pose to the group's first) of a
+// group's first; of the groups' first components, the one with the highest
+// robust likelihood plus the log of its group's weight. The linearised
+// update is only good near that point: on KITTI 06 the 5-point mixture has
+// held five hypotheses 6 degrees from two others, the best-scored among the five.
+template <int D>
+size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& particle,
+                              const SensorModel& sensor, double pixel_sigma,
+                              const std::vector<PoseMeasurement>& measurements, double gate) {
+  if (q.size() == 1) return 0;
+  std::vector<size_t> order(q.size());
+  for (size_t j = 0; j < q.size(); ++j) order[j] = j;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return q.weight(a) > q.weight(b); });
+  std::vector<size_t> firsts;
+  std::vector<double> mass;
+  for (size_t j : order) {
+    bool placed = false;
+    for (size_t g = 0; g < firsts.size() && !placed; ++g) {
+      const SE3& T_g = q.mean(firsts[g]);
+      const Vector6d d = (T_g.Inverse() * q.mean(j)).Log();
+      const double step = (particle.T_w_c.Inverse() * T_g).translation().norm();
+      if (d.tail<3>().norm() < M_PI / 180 && d.head<3>().norm() <= 0.2 * step + 1e-3) {
+        mass[g] += q.weight(j);
+        placed = true;
+      }
+    }
+    if (!placed) {
+      firsts.push_back(j);
+      mass.push_back(q.weight(j));
+    }
+  }
+  if (firsts.size() == 1) return firsts[0];
+  size_t best = firsts[0];
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (size_t g = 0; g < firsts.size(); ++g) {
+    const double score = std::log(mass[g]) +
+                         RobustLogLikelihood<D>(sensor, pixel_sigma, measurements, q.mean(firsts[g]), gate);
+    if (score > best_score) {
+      best = firsts[g];
+      best_score = score;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
-SE3GaussianMixture FastSlam2Proposal::Update(const Particle& particle, const GaussianPosePrior& prior,
-                                             int* used_out) const {
-  const SensorModel& sensor = *context_.sensor;
-  const FrameMeasurements& frame = *context_.frame;
+SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3GaussianMixture& prior,
+                                           const ProposalContext& context,
+                                           const PoseUpdateOptions& options, int* used_out) {
+  if (prior.empty()) throw std::invalid_argument("UpdatePoseWithLandmarks: empty prior");
+  const SensorModel& sensor = *context.sensor;
+  const FrameMeasurements& frame = *context.frame;
   const int dim = sensor.Dim();
-  const double gate = dim == 2 ? options_.gate_chi2_2dof : options_.gate_chi2_3dof;
+  const double gate = dim == 2 ? options.gate_chi2_2dof : options.gate_chi2_3dof;
+  const Vector6d floor = (Vector6d() << Eigen::Vector3d::Constant(1e-5), Eigen::Vector3d::Constant(1e-6)).finished();
   std::vector<PoseMeasurement> measurements;
   measurements.reserve(frame.features.size());
   ParticleLandmarks landmarks(particle);  // outlives the pointers in measurements
   for (size_t k = 0; k < frame.features.size(); ++k) {
-    const Landmark* l = landmarks.Find(LandmarkIdOf(context_, k));
+    const Landmark* l = landmarks.Find(LandmarkIdOf(context, k));
     if (!l) continue;
     PoseMeasurement m{l, Eigen::Vector3d::Zero()};
     if (sensor.MeasurementOf(frame.features[k], &m.z)) measurements.push_back(m);
   }
-  const Matrix6d prior_info = prior.S.inverse();
+  // Gauss-Newton on one component r, in its tangent: T = T_r Exp(delta).
+  const size_t r = dim == 2 ? LinearisationComponent<2>(prior, particle, sensor, frame.pixel_sigma, measurements, gate)
+                            : LinearisationComponent<3>(prior, particle, sensor, frame.pixel_sigma, measurements, gate);
+  const SE3& T_r = prior.mean(r);
+  const Matrix6d prior_info = prior.covariance(r).inverse();
   Vector6d delta = Vector6d::Zero();
-  Matrix6d Sigma = prior.S;
+  Matrix6d Sigma = prior.covariance(r);
+  // The measurement terms of the last pass, linearised at T_r Exp(delta_lin).
+  Matrix6d A_m;
+  Vector6d b_m;
+  Vector6d delta_lin = Vector6d::Zero();
   int used = 0;
-  for (int it = 0; it < options_.iterations; ++it) {
-    const SE3 T_k = prior.T_mean * SE3::Exp(delta);
-    Matrix6d A = prior_info;
-    Vector6d b = -prior_info * delta;
+  for (int it = 0; it < options.iterations; ++it) {
+    const SE3 T_k = T_r * SE3::Exp(delta);
+    A_m.setZero();
+    b_m.setZero();
     const double s = frame.pixel_sigma;
-    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, &A, &b)
-                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, &A, &b);
-    if (used < options_.min_measurements) {
-      used = 0;
-      delta.setZero();
-      Sigma = prior.S;
-      break;
-    }
-    Eigen::LDLT<Matrix6d> A_ldlt(A);
-    delta += A_ldlt.solve(b);
+    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, &A_m, &b_m)
+                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, &A_m, &b_m);
+    if (used < options.min_measurements) break;
+    delta_lin = delta;
+    Eigen::LDLT<Matrix6d> A_ldlt(prior_info + A_m);
+    delta += A_ldlt.solve(b_m - prior_info * delta);
     Sigma = A_ldlt.solve(Matrix6d::Identity());
   }
-  if (used_out) *used_out = used;
+  if (used_out) *used_out = used < options.min_measurements ? 0 : used;
   SE3GaussianMixture q;
-  const Vector6d floor = (Vector6d() << Eigen::Vector3d::Constant(1e-5), Eigen::Vector3d::Constant(1e-6)).finished();
-  q.Add(prior.T_mean * SE3::Exp(delta), RegularizeCovariance(Sigma, floor), 1.0);
+  if (used < options.min_measurements) {
+    for (size_t j = 0; j < prior.size(); ++j)
+      q.Add(prior.mean(j), RegularizeCovariance(prior.covariance(j), floor), prior.weight(j));
+    return q;
+  }
+  if (prior.size() == 1) {
+    q.Add(T_r * SE3::Exp(delta), RegularizeCovariance(Sigma, floor), 1.0);
+    return q;
+  }
+  // A mixture prior: the posterior of each component under the same
+  // linearised measurements (information A_m, and b = b_m + A_m delta_lin in
+  // r's tangent), with its weight times its marginal likelihood:
+  //   Lambda_j = S_j^-1 + A_m, eta_j = S_j^-1 d_j + b, delta_j = Lambda_j^-1 eta_j,
+  //   log w'_j = log w_j - (log|S_j| + log|Lambda_j| - eta_j^T delta_j + d_j^T S_j^-1 d_j) / 2,
+  // d_j = Log(T_r^-1 T_j); S_j is taken as given in r's tangent (the
+  // hypotheses are fractions of a degree apart). Component r gets the
+  // Gauss-Newton result above, the same formula.
+  const Vector6d b = b_m + A_m * delta_lin;
+  std::vector<double> log_w(prior.size());
+  std::vector<Vector6d> means(prior.size());
+  std::vector<Matrix6d> covs(prior.size());
+  double max_log_w = -std::numeric_limits<double>::infinity();
+  for (size_t j = 0; j < prior.size(); ++j) {
+    const Eigen::LDLT<Matrix6d> S_ldlt(prior.covariance(j));
+    const Vector6d d = j == r ? Vector6d::Zero() : Vector6d((T_r.Inverse() * prior.mean(j)).Log());
+    const Matrix6d S_inv = S_ldlt.solve(Matrix6d::Identity());
+    const Eigen::LDLT<Matrix6d> L_ldlt(S_inv + A_m);
+    const Vector6d eta = S_inv * d + b;
+    means[j] = L_ldlt.solve(eta);
+    covs[j] = L_ldlt.solve(Matrix6d::Identity());
+    const double log_det_S = S_ldlt.vectorD().array().log().sum();
+    const double log_det_L = L_ldlt.vectorD().array().log().sum();
+    log_w[j] = std::log(prior.weight(j)) -
+               0.5 * (log_det_S + log_det_L - eta.dot(means[j]) + d.dot(S_inv * d));
+    if (std::isfinite(log_w[j])) max_log_w = std::max(max_log_w, log_w[j]);
+  }
+  for (size_t j = 0; j < prior.size(); ++j) {
+    if (!std::isfinite(log_w[j])) continue;
+    const Vector6d& mean = j == r ? delta : means[j];
+    const Matrix6d& cov = j == r ? Sigma : covs[j];
+    q.Add(T_r * SE3::Exp(mean), RegularizeCovariance(cov, floor), std::exp(log_w[j] - max_log_w));
+  }
   return q;
 }
 
 PoseSample FastSlam2Proposal::Sample(const ParticleView& view, CounterRng& rng) const {
   const GaussianPosePrior p = prior_(*view.particle, context_);
-  const SE3GaussianMixture q = Update(*view.particle, p, nullptr);
+  const SE3GaussianMixture q = UpdatePoseWithLandmarks(*view.particle, OneComponent(p), context_, options_);
   PoseSample s;
   s.T_w_c = q.Sample(rng);
   s.log_q = q.LogDensity(s.T_w_c);
-  SE3GaussianMixture prior;
-  prior.Add(p.T_mean, p.S, 1.0);
-  s.log_prior = prior.LogDensity(s.T_w_c);
+  s.log_prior = OneComponent(p).LogDensity(s.T_w_c);
   return s;
 }
 

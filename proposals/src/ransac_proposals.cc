@@ -45,7 +45,7 @@ bool RansacProposalOptions::IsValid(std::string* error) const {
     return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
   if (!(p3p_max_relative_depth_sigma > 0))
     return fail("ransac proposal: p3p_max_relative_depth_sigma must be positive");
-  return true;
+  return pose_update.IsValid(error);
 }
 
 namespace {
@@ -219,7 +219,7 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
                               result_.best().inliers);
 }
 
-SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEstimate* scale_out) const {
+SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle, ScaleEstimate* scale_out) const {
   const double dt = context_.dt;
   if (IsFailure(report_.degeneracy) || result_.hypotheses.empty())
     return Fallback(particle, options_, dt);
@@ -270,6 +270,12 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
   }
   // Every hypothesis weightless (no support): nothing to sample from.
   return q.empty() ? Fallback(particle, options_, dt) : q;
+}
+
+SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEstimate* scale) const {
+  SE3GaussianMixture q = HypothesisDensity(particle, scale);
+  if (!options_.map_update) return q;
+  return UpdatePoseWithLandmarks(particle, q, context_, options_.pose_update);
 }
 
 PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
@@ -330,7 +336,7 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
   report_.hypotheses_used = static_cast<int>(NumUsed(result_, options_.multi_hypothesis));
 }
 
-SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const {
+SE3GaussianMixture RsStereo3ptProposal::HypothesisDensity(const Particle& particle) const {
   if (IsFailure(report_.degeneracy) || result_.hypotheses.empty())
     return Fallback(particle, options_, context_.dt);
   SE3GaussianMixture q;
@@ -344,6 +350,12 @@ SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const 
           options_.multi_hypothesis ? h.weight : 1.0);
   }
   return q.empty() ? Fallback(particle, options_, context_.dt) : q;
+}
+
+SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const {
+  SE3GaussianMixture q = HypothesisDensity(particle);
+  if (!options_.map_update) return q;
+  return UpdatePoseWithLandmarks(particle, q, context_, options_.pose_update);
 }
 
 PoseSample RsStereo3ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {

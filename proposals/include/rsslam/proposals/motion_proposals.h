@@ -106,14 +106,21 @@ class ConstantVelocityProposal : public Proposal {
   Matrix6d S_ = Matrix6d::Identity();
 };
 
-struct FastSlam2Options {
-  ConstantVelocityOptions prior;
+// FastSLAM 2.0's measurement update of a Gaussian pose prior (eq. 11-13):
+// what fastslam2 does to the constant-velocity prior and what the RANSAC
+// proposals' map_update does to each hypothesis.
+struct PoseUpdateOptions {
   int iterations = 3;  // Gauss-Newton iterations of prior + reprojection terms
   // A measurement whose squared Mahalanobis distance against Q + H Sigma H^T
   // exceeds the chi-square 99.9% quantile is left out (outliers, mismatches).
   double gate_chi2_2dof = 13.82;
   double gate_chi2_3dof = 16.27;
   int min_measurements = 3;  // fewer: sample the prior
+  bool IsValid(std::string* error) const;
+};
+
+struct FastSlam2Options : PoseUpdateOptions {
+  ConstantVelocityOptions prior;
   bool IsValid(std::string* error) const;
 };
 
@@ -129,6 +136,19 @@ using MotionPrior = std::function<GaussianPosePrior(const Particle&, const Propo
 // ConstantVelocityCovariance).
 MotionPrior ConstantVelocityPrior(const ConstantVelocityOptions& options);
 
+// `prior` updated by the frame's measurements of the particle's own
+// landmarks (context: the frame, the sensor and the landmark ids): the
+// FastSLAM 2.0 update above, Gauss-Newton on the heaviest component. A
+// mixture prior gives the mixture posterior: every component updated by the
+// same linearised measurements and reweighted by its marginal likelihood
+// (the Gaussian-sum filter's update, Alspach and Sorenson 1972). Covariances
+// are floored at 1e-5 m / 1e-6 rad. *used, if given: the measurements inside
+// the gate; below options.min_measurements the prior itself is returned
+// (floored) and *used is 0. Throws std::invalid_argument on an empty prior.
+SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3GaussianMixture& prior,
+                                           const ProposalContext& context,
+                                           const PoseUpdateOptions& options, int* used = nullptr);
+
 class FastSlam2Proposal : public Proposal {
  public:
   // `prior` empty: the constant-velocity prior of options.prior.
@@ -142,9 +162,6 @@ class FastSlam2Proposal : public Proposal {
   SE3GaussianMixture Density(const Particle& particle, int* used = nullptr) const;
 
  private:
-  // `prior` updated by the frame's measurements of the particle's landmarks.
-  SE3GaussianMixture Update(const Particle& particle, const GaussianPosePrior& prior, int* used) const;
-
   FastSlam2Options options_;
   MotionPrior prior_;
   ProposalContext context_;

@@ -55,6 +55,13 @@ struct RansacProposalOptions {
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
   // p3p_map: a landmark counts with a relative depth std below this.
   double p3p_max_relative_depth_sigma = 0.2;
+  // rs_mono_5pt* and rs_stereo_3pt*: the hypotheses' mixture is the prior
+  // of FastSLAM 2.0's update by the particle's own landmarks
+  // (motion_proposals.h, UpdatePoseWithLandmarks), and the pose is drawn
+  // from the posterior mixture. The hypotheses come from two frames; the
+  // update brings in the map the particle has built over many.
+  bool map_update = false;
+  PoseUpdateOptions pose_update;
 
   RansacProposalOptions();  // sets per-engine defaults (e.g. threshold, max iterations)
   bool IsValid(std::string* error) const;
@@ -79,8 +86,11 @@ class RsMono5ptProposal : public Proposal {
   const RansacProposalReport& report() const { return report_; }
   // The hypotheses of the last Prepare (camera 1 = previous frame).
   const RansacResult<RelativePose>& hypotheses() const { return result_; }
-  // The mixture Sample draws from for `particle`, and its scale.
+  // The mixture Sample draws from for `particle` (with map_update, the
+  // hypotheses' mixture updated by its landmarks), and the scale.
   SE3GaussianMixture Density(const Particle& particle, ScaleEstimate* scale = nullptr) const;
+  // The hypotheses' mixture alone, composed with the particle's pose.
+  SE3GaussianMixture HypothesisDensity(const Particle& particle, ScaleEstimate* scale = nullptr) const;
 
  private:
   RansacProposalOptions options_;
@@ -101,7 +111,9 @@ class RsStereo3ptProposal : public Proposal {
   ProposalStats stats() const override;
   const RansacProposalReport& report() const { return report_; }
   const RansacResult<SE3>& hypotheses() const { return result_; }
+  // As RsMono5ptProposal's.
   SE3GaussianMixture Density(const Particle& particle) const;
+  SE3GaussianMixture HypothesisDensity(const Particle& particle) const;
 
  private:
   RansacProposalOptions options_;
