@@ -9,6 +9,7 @@
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
 #include "rsslam/core/rng.h"
+#include "rsslam/core/small_cholesky.h"
 
 namespace rsslam {
 namespace {
@@ -120,6 +121,49 @@ TEST(LandmarkEkf, UpdateMatchesTheTextbookFormulasInTwoAndThreeDimensions) {
     EXPECT_FALSE(r.valid);
     EXPECT_FALSE(r.updated);
   }
+}
+
+// The written-out factorisations against Eigen's general inverse, and their
+// refusals (indefinite, NaN).
+template <int D>
+void CheckSmallCholesky(std::mt19937* gen) {
+  using Mat = Eigen::Matrix<double, D, D>;
+  using Vec = Eigen::Matrix<double, D, 1>;
+  std::normal_distribution<double> n01;
+  for (int t = 0; t < 200; ++t) {
+    Mat A;
+    Vec r;
+    for (int i = 0; i < D; ++i) {
+      r(i) = n01(*gen);
+      for (int j = 0; j < D; ++j) A(i, j) = n01(*gen);
+    }
+    const Mat S = A * A.transpose() + 0.1 * Mat::Identity();
+    Mat S_inv;
+    double log_det = 0, m2 = 0;
+    ASSERT_TRUE(CholeskyInverse<D>(S, &S_inv, &log_det));
+    ASSERT_TRUE(CholeskyMahalanobis<D>(S, r, &m2));
+    EXPECT_LT((S_inv - S.inverse()).norm(), 1e-9 * S.inverse().norm());
+    EXPECT_NEAR(log_det, std::log(S.determinant()), 1e-9);
+    EXPECT_NEAR(m2, r.dot(S.inverse() * r), 1e-9 * (1 + m2));
+  }
+  Mat indefinite = Mat::Identity();
+  indefinite(D - 1, D - 1) = -1;
+  Mat nan = Mat::Identity();
+  nan(D - 1, D - 1) = std::numeric_limits<double>::quiet_NaN();
+  Mat S_inv;
+  double log_det, m2;
+  const Vec r = Vec::Ones();
+  EXPECT_FALSE(CholeskyInverse<D>(indefinite, &S_inv, &log_det));
+  EXPECT_FALSE(CholeskyMahalanobis<D>(indefinite, r, &m2));
+  EXPECT_FALSE(CholeskyInverse<D>(nan, &S_inv, &log_det));
+  EXPECT_FALSE(CholeskyMahalanobis<D>(nan, r, &m2));
+}
+
+TEST(SmallCholesky, InverseLogDetAndMahalanobisMatchEigenAndRefuseBadMatrices) {
+  std::mt19937 gen(4);
+  CheckSmallCholesky<1>(&gen);
+  CheckSmallCholesky<2>(&gen);
+  CheckSmallCholesky<3>(&gen);
 }
 
 TEST(LandmarkEkf, GateRejectsOutliersWithoutChangingTheState) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "rsslam/core/small_cholesky.h"
+
 namespace rsslam {
 
 const char* ToString(LandmarkKind kind) {
@@ -139,46 +141,6 @@ bool ConvertToXyz(Landmark* l) {
 }
 
 namespace {
-
-// S = L L^T for a D x D symmetric S (D <= 3), written out: Eigen's LLT at
-// fixed size still goes through runtime-sized blocks and a general
-// triangular solve for a matrix right-hand side, and FastSLAM makes one of
-// these per particle and measured feature, tens of thousands a KITTI frame.
-// False when a pivot is not positive (S not positive definite), as Eigen's
-// LLT, and also when it is NaN, where Eigen reports success. The inverse and
-// log det follow from L; det L as one product is fine for pixel-unit S (it
-// would underflow only with pivots near 1e-100).
-template <int D>
-bool CholeskyInverse(const Eigen::Matrix<double, D, D>& S, Eigen::Matrix<double, D, D>* S_inv,
-                     double* log_det) {
-  Eigen::Matrix<double, D, D> L = Eigen::Matrix<double, D, D>::Zero();
-  double det_L = 1;
-  for (int j = 0; j < D; ++j) {
-    double d = S(j, j);
-    for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
-    if (!(d > 0)) return false;
-    L(j, j) = std::sqrt(d);
-    det_L *= L(j, j);
-    for (int i = j + 1; i < D; ++i) {
-      double v = S(i, j);
-      for (int k = 0; k < j; ++k) v -= L(i, k) * L(j, k);
-      L(i, j) = v / L(j, j);
-    }
-  }
-  // L^-1 by forward substitution (lower triangular), then S^-1 = L^-T L^-1.
-  Eigen::Matrix<double, D, D> Li = Eigen::Matrix<double, D, D>::Zero();
-  for (int j = 0; j < D; ++j) {
-    Li(j, j) = 1 / L(j, j);
-    for (int i = j + 1; i < D; ++i) {
-      double v = 0;
-      for (int k = j; k < i; ++k) v -= L(i, k) * Li(k, j);
-      Li(i, j) = v / L(i, i);
-    }
-  }
-  *S_inv = Li.transpose() * Li;
-  *log_det = 2 * std::log(det_L);
-  return true;
-}
 
 template <int D>
 EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,

@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "rsslam/core/small_cholesky.h"
+
 namespace rsslam {
 
 const char* ToString(ProposalDegeneracy degeneracy) {
@@ -215,14 +217,15 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
     const VecD r = (m.z - pred.z).head<D>();
     const MatD R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
     const MatD Q = Hl * m.landmark->P * Hl.transpose() + R;
-    const MatD S = Q + H * Sigma * H.transpose();
-    const Eigen::LDLT<MatD> S_ldlt(S);
-    if (S_ldlt.info() != Eigen::Success) continue;
-    const double m2 = r.dot(S_ldlt.solve(r));
+    const Eigen::Matrix<double, D, 6> H_Sigma = H * Sigma;
+    const MatD S = Q + H_Sigma * H.transpose();
+    double m2;
+    if (!CholeskyMahalanobis<D>(S, r, &m2)) continue;
     if (!(m2 <= gate)) continue;  // outlier against the current pose belief
-    // Q is D x D symmetric positive definite: the closed-form inverse, where
-    // an LDLT solve with a 6-column right-hand side took Eigen's blocked path.
-    const Eigen::Matrix<double, D, 6> Qinv_H = Q.inverse() * H;
+    MatD Q_inv;
+    double log_det;
+    if (!CholeskyInverse<D>(Q, &Q_inv, &log_det)) continue;
+    const Eigen::Matrix<double, D, 6> Qinv_H = Q_inv * H;
     A->noalias() += H.transpose() * Qinv_H;
     b->noalias() += Qinv_H.transpose() * r;
     ++used;
@@ -246,9 +249,10 @@ double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
     const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
     const MatD Q = Hl * m.landmark->P * Hl.transpose() + sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
     const Eigen::Matrix<double, D, 1> r = (m.z - pred.z).head<D>();
-    const Eigen::LDLT<MatD> Q_ldlt(Q);
-    if (Q_ldlt.info() != Eigen::Success) continue;
-    sum -= 0.5 * (std::min(r.dot(Q_ldlt.solve(r)), gate) + Q_ldlt.vectorD().array().log().sum());
+    MatD Q_inv;
+    double log_det;
+    if (!CholeskyInverse<D>(Q, &Q_inv, &log_det)) continue;
+    sum -= 0.5 * (std::min(r.dot(Q_inv * r), gate) + log_det);
   }
   return sum;
 }
