@@ -595,6 +595,67 @@ TEST(UpdatePoseWithLandmarks, MixturePosteriorFollowsTheMapNotThePriorWeights) {
   EXPECT_THROW(UpdatePoseWithLandmarks(p, SE3GaussianMixture(), c, options), std::invalid_argument);
 }
 
+// The components' posterior weights are their marginal likelihoods: against
+// an independent route, the maximum-likelihood pose and its covariance C
+// from a broad prior, log w'_1 / w'_2 = log w_1 / w_2 + log N(d_1; 0, S_1 + C)
+// - log N(d_2; 0, S_2 + C), d_j the component's offset from that pose. A
+// duplicated component keeps half the weight and the same posterior.
+TEST(UpdatePoseWithLandmarks, MixtureWeightsAreTheComponentsMarginalLikelihoods) {
+  const int k = 6;
+  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
+  const auto slam = WarmUp(scene, k);
+  const Particle& p = slam->particles()[0];
+  const ProposalContext c = ContextFor(scene, *slam, k);
+  const SE3& truth = scene.truth[k].T_w_c;
+  Vector6d o1, o2, std1, std2, broad;
+  o1 << 0.004, 0.0, 0.002, 0.001, 0.0, 0.0;
+  o2 << -0.003, 0.004, 0.0, 0.0, -0.001, 0.0005;
+  std1 << 0.006, 0.006, 0.006, 0.0015, 0.0015, 0.0015;
+  std2 << 0.012, 0.004, 0.008, 0.001, 0.002, 0.001;
+  broad << 1.0, 1.0, 1.0, 0.1, 0.1, 0.1;
+  const Matrix6d S1 = std1.cwiseAbs2().asDiagonal(), S2 = std2.cwiseAbs2().asDiagonal();
+  const SE3 T1 = truth * SE3::Exp(o1), T2 = truth * SE3::Exp(o2);
+  const PoseUpdateOptions options;
+  SE3GaussianMixture prior, ml_prior;
+  prior.Add(T1, S1, 0.3);
+  prior.Add(T2, S2, 0.7);
+  ml_prior.Add(truth, Matrix6d(broad.cwiseAbs2().asDiagonal()), 1.0);
+  int used = 0, used_ml = 0;
+  const SE3GaussianMixture q = UpdatePoseWithLandmarks(p, prior, c, options, &used);
+  const SE3GaussianMixture ml = UpdatePoseWithLandmarks(p, ml_prior, c, options, &used_ml);
+  ASSERT_EQ(q.size(), 2u);
+  EXPECT_GT(used, 50);
+  EXPECT_EQ(used, used_ml) << "no outliers in the scene: the same measurements";
+  auto log_n = [&](const SE3& T, const Matrix6d& S) {
+    const Vector6d d = (ml.mean(0).Inverse() * T).Log();
+    const Matrix6d C = S + ml.covariance(0);
+    return -0.5 * (d.dot(C.inverse() * d) + std::log(C.determinant()));
+  };
+  // The posteriors' order follows the prior's (T1 first).
+  const double expected = std::log(0.3 / 0.7) + log_n(T1, S1) - log_n(T2, S2);
+  const double got = std::log(q.weight(0) / q.weight(1));
+  std::cout << "log weight ratio " << got << ", expected " << expected << "\n";
+  EXPECT_NEAR(got, expected, 0.01 + 0.01 * std::abs(expected));
+  // Both posteriors near the maximum-likelihood pose, narrower than their priors.
+  for (size_t j = 0; j < 2; ++j) {
+    EXPECT_LT((q.mean(j).translation() - ml.mean(0).translation()).norm(), 0.003) << j;
+    EXPECT_LT(q.covariance(j).trace(), 0.5 * (j == 0 ? S1 : S2).trace()) << j;
+  }
+
+  SE3GaussianMixture twice, once;
+  twice.Add(T1, S1, 0.5);
+  twice.Add(T1, S1, 0.5);
+  once.Add(T1, S1, 1.0);
+  const SE3GaussianMixture q2 = UpdatePoseWithLandmarks(p, twice, c, options);
+  const SE3GaussianMixture q1 = UpdatePoseWithLandmarks(p, once, c, options);
+  ASSERT_EQ(q2.size(), 2u);
+  EXPECT_NEAR(q2.weight(0), q2.weight(1), 1e-9 * q2.weight(0));
+  for (size_t j = 0; j < 2; ++j) {
+    EXPECT_LT((q2.mean(j).translation() - q1.mean(0).translation()).norm(), 1e-9) << j;
+    EXPECT_LT((q2.covariance(j) - q1.covariance(0)).norm(), 1e-9 * q1.covariance(0).norm()) << j;
+  }
+}
+
 // FastSLAM 2.0 updates its prior with the frame's measurements of the
 // particle's landmarks, found through the filter's landmark ids (after a loop
 // closure a track updates an old landmark, not the one of its own id).

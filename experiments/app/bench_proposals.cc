@@ -2,7 +2,8 @@
 // (feature level) with every proposal, over 10 seeds and two outlier ratios
 // (issue 5, "What it must show"): ATE in % of the path length (stereo after
 // SE(3), mono after Sim(3) alignment), and multi- against single-hypothesis
-// RANSAC proposals, paired by seed.
+// RANSAC proposals, paired by seed; the RANSAC proposals also with
+// map_update (their mixture updated by each particle's landmarks).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -31,8 +32,8 @@ struct RunResult {
   double ms_per_frame = 0;
 };
 
-RunResult RunErratic(ProposalType type, SensorKind sensor, double outlier_ratio, uint64_t seed,
-                     int frames, int particles) {
+RunResult RunErratic(ProposalType type, bool map_update, SensorKind sensor, double outlier_ratio,
+                     uint64_t seed, int frames, int particles) {
   TrajectoryOptions traj;
   traj.profile = TrajectoryProfile::kErratic;
   traj.rate_hz = 20.0;
@@ -62,6 +63,7 @@ RunResult RunErratic(ProposalType type, SensorKind sensor, double outlier_ratio,
   model.max_depth = fo.max_depth;
   ProposalOptions po;
   po.imu.gravity_w = imu.gravity_w();
+  po.ransac.map_update = map_update;
   FastSlamOptions so;
   so.num_particles = particles;
   so.num_threads = 2;
@@ -104,6 +106,8 @@ std::vector<std::string> Run(bool quick) {
   struct Config {
     SensorKind sensor;
     ProposalType type;
+    bool map_update = false;
+    std::string Label() const { return std::string(ToString(type)) + (map_update ? "+map" : ""); }
   };
   const std::vector<Config> configs = {
       {SensorKind::kStereo, ProposalType::kConstantVelocity},
@@ -112,36 +116,41 @@ std::vector<std::string> Run(bool quick) {
       {SensorKind::kStereo, ProposalType::kP3PMap},
       {SensorKind::kStereo, ProposalType::kRsStereo3pt},
       {SensorKind::kStereo, ProposalType::kRsStereo3ptSingle},
+      {SensorKind::kStereo, ProposalType::kRsStereo3pt, true},
+      {SensorKind::kStereo, ProposalType::kRsStereo3ptSingle, true},
       {SensorKind::kMono, ProposalType::kConstantVelocity},
       {SensorKind::kMono, ProposalType::kRsMono5pt},
       {SensorKind::kMono, ProposalType::kRsMono5ptSingle},
+      {SensorKind::kMono, ProposalType::kRsMono5pt, true},
+      {SensorKind::kMono, ProposalType::kRsMono5ptSingle, true},
   };
   std::printf("proposals: erratic trajectory (jerk 1, 1.5 m/s, 20 Hz), %d frames, %d particles, "
-              "%d seeds; ATE rmse in %% of path (stereo SE(3), mono Sim(3))\n",
+              "%d seeds; ATE rmse in %% of path (stereo SE(3), mono Sim(3)); +map: map_update\n",
               frames, particles, seeds);
-  std::printf("%-7s %-21s %8s %9s %9s %9s %9s %9s\n", "sensor", "proposal", "outliers", "mean%",
+  std::printf("%-7s %-24s %8s %9s %9s %9s %9s %9s\n", "sensor", "proposal", "outliers", "mean%",
               "median%", "max%", "path_m", "ms/frame");
   std::vector<std::string> rows;
-  // ate[(sensor, type, outliers)][seed]
-  std::map<std::tuple<int, int, double>, std::vector<double>> ate;
+  // ate[(sensor, type, map_update, outliers)][seed]
+  std::map<std::tuple<int, int, bool, double>, std::vector<double>> ate;
   for (double eps : outliers) {
     for (const Config& c : configs) {
       std::vector<double> a, ms;
       double path = 0;
       for (int s = 1; s <= seeds; ++s) {
-        const RunResult r = RunErratic(c.type, c.sensor, eps, static_cast<uint64_t>(s), frames, particles);
+        const RunResult r =
+            RunErratic(c.type, c.map_update, c.sensor, eps, static_cast<uint64_t>(s), frames, particles);
         a.push_back(r.ate_percent);
         ms.push_back(r.ms_per_frame);
         path += r.path / seeds;
         std::ostringstream json;
         json << "{\"sensor\": \"" << ToString(c.sensor) << "\", \"proposal\": \"" << ToString(c.type)
-             << "\", \"outlier_ratio\": " << eps << ", \"seed\": " << s << ", \"frames\": " << frames
+             << "\", \"map_update\": " << (c.map_update ? "true" : "false") << ", \"outlier_ratio\": " << eps << ", \"seed\": " << s << ", \"frames\": " << frames
              << ", \"particles\": " << particles << ", \"ate_percent\": " << r.ate_percent
              << ", \"path_m\": " << r.path << ", \"ms_per_frame\": " << r.ms_per_frame << "}";
         rows.push_back(json.str());
       }
-      ate[{static_cast<int>(c.sensor), static_cast<int>(c.type), eps}] = a;
-      std::printf("%-7s %-21s %8.2f %9.3f %9.3f %9.3f %9.1f %9.1f\n", ToString(c.sensor), ToString(c.type),
+      ate[{static_cast<int>(c.sensor), static_cast<int>(c.type), c.map_update, eps}] = a;
+      std::printf("%-7s %-24s %8.2f %9.3f %9.3f %9.3f %9.1f %9.1f\n", ToString(c.sensor), c.Label().c_str(),
                   eps, Mean(a), Median(a), *std::max_element(a.begin(), a.end()), path, Mean(ms));
       std::fflush(stdout);
     }
@@ -151,14 +160,17 @@ std::vector<std::string> Run(bool quick) {
   const std::pair<SensorKind, std::pair<ProposalType, ProposalType>> pairs[] = {
       {SensorKind::kStereo, {ProposalType::kRsStereo3pt, ProposalType::kRsStereo3ptSingle}},
       {SensorKind::kMono, {ProposalType::kRsMono5pt, ProposalType::kRsMono5ptSingle}}};
-  for (double eps : outliers) {
-    for (const auto& [sensor, p] : pairs) {
-      const auto& m = ate[{static_cast<int>(sensor), static_cast<int>(p.first), eps}];
-      const auto& s = ate[{static_cast<int>(sensor), static_cast<int>(p.second), eps}];
-      int wins = 0;
-      for (size_t k = 0; k < m.size(); ++k) wins += m[k] < s[k];
-      std::printf("%-7s %-21s outliers %.2f: multi %.3f%% vs single %.3f%% (mean), multi better on %d of %zu\n",
-                  ToString(sensor), ToString(p.first), eps, Mean(m), Mean(s), wins, m.size());
+  for (bool map_update : {false, true}) {
+    for (double eps : outliers) {
+      for (const auto& [sensor, p] : pairs) {
+        const auto& m = ate[{static_cast<int>(sensor), static_cast<int>(p.first), map_update, eps}];
+        const auto& s = ate[{static_cast<int>(sensor), static_cast<int>(p.second), map_update, eps}];
+        int wins = 0;
+        for (size_t k = 0; k < m.size(); ++k) wins += m[k] < s[k];
+        const std::string label = std::string(ToString(p.first)) + (map_update ? "+map" : "");
+        std::printf("%-7s %-24s outliers %.2f: multi %.3f%% vs single %.3f%% (mean), multi better on %d of %zu\n",
+                    ToString(sensor), label.c_str(), eps, Mean(m), Mean(s), wins, m.size());
+      }
     }
   }
   return rows;

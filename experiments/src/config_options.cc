@@ -106,8 +106,8 @@ void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
 
 void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o) {
   b.Field("iterations", &o->iterations, "Gauss-Newton iterations");
-  b.Field("gate_chi2_2dof", &o->gate_chi2_2dof);
-  b.Field("gate_chi2_3dof", &o->gate_chi2_3dof);
+  b.Field("gate_chi2_2dof", &o->gate_chi2_2dof, "measurements beyond this squared distance are left out, mono");
+  b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "the same, stereo / RGB-D");
   b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
   b.CheckValid(o);
 }
@@ -194,9 +194,10 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);
   b.Field("map_update", &o->map_update,
-          "rs_mono_5pt* / rs_stereo_3pt*: the drawn hypothesis updated by the particle's landmarks "
-          "(FastSLAM 2.0) before the pose is drawn");
-  b.Section("pose_update", &o->pose_update, BindPoseUpdateOptions, "the update of map_update");
+          "rs_mono_5pt* / rs_stereo_3pt*: the hypotheses' mixture updated by the particle's "
+          "landmarks (FastSLAM 2.0) before the pose is drawn");
+  b.Section("pose_update", &o->pose_update, BindPoseUpdateOptions,
+            "map_update's FastSLAM 2.0 update (as fastslam2's)");
   b.CheckValid(o);
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 #include "rsslam/core/small_cholesky.h"
 
@@ -233,8 +234,10 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
   return used;
 }
 
-// The robust log-likelihood of the measurements at pose T (Q = H_l P H_l^T
-// + R, each squared distance capped at the gate), as FastSLAM weighs.
+// The robust log-likelihood of the measurements at pose T, for comparing
+// poses: log N(r; 0, Q), Q = H_l P H_l^T + R, with the squared distance
+// capped at the gate as in FastSLAM's weights; a landmark behind the camera
+// at T (no prediction) costs the cap alone.
 template <int D>
 double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
                            const std::vector<PoseMeasurement>& measurements, const SE3& T, double gate) {
@@ -252,18 +255,19 @@ double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
     MatD Q_inv;
     double log_det;
     if (!CholeskyInverse<D>(Q, &Q_inv, &log_det)) continue;
-    sum -= 0.5 * (std::min(r.dot(Q_inv * r), gate) + log_det);
+    sum -= 0.5 * (std::min(r.dot(Q_inv * r), gate) + log_det + D * std::log(2 * M_PI));
   }
   return sum;
 }
 
-// Where the update linearises a mixture (and so which measurements pass the
-// gate): the components are grouped, heaviest first, with those within 1
-// degree and a fifth of the step (previous pose to the group's first) of a
-// group's first; of the groups' first components, the one with the highest
-// robust likelihood plus the log of its group's weight. The linearised
-// update is only good near that point: on KITTI 06 the 5-point mixture has
-// held five hypotheses 6 degrees from two others, the best-scored among the five.
+// Where the update linearises a mixture, and so which measurements pass the
+// gate. The components are grouped, heaviest first: a group is a component
+// and those within 1 degree and a fifth of the step (previous pose to it) of
+// it. Of the groups' first components, the one with the highest robust
+// likelihood plus the log of its group's weight wins. Why: on KITTI 06 the
+// 5-point mixture has held hypotheses in two groups 6 degrees apart with
+// equal weights; linearised in the wrong group, the gate kept the wrong
+// measurements and the wrong group won (ATE Sim3 5.3 m against 2.1).
 template <int D>
 size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& particle,
                               const SensorModel& sensor, double pixel_sigma,
@@ -310,6 +314,8 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
                                            const ProposalContext& context,
                                            const PoseUpdateOptions& options, int* used_out) {
   if (prior.empty()) throw std::invalid_argument("UpdatePoseWithLandmarks: empty prior");
+  std::string invalid;
+  if (!options.IsValid(&invalid)) throw std::invalid_argument("UpdatePoseWithLandmarks: " + invalid);
   const SensorModel& sensor = *context.sensor;
   const FrameMeasurements& frame = *context.frame;
   const int dim = sensor.Dim();
@@ -332,8 +338,8 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
   Vector6d delta = Vector6d::Zero();
   Matrix6d Sigma = prior.covariance(r);
   // The measurement terms of the last pass, linearised at T_r Exp(delta_lin).
-  Matrix6d A_m;
-  Vector6d b_m;
+  Matrix6d A_m = Matrix6d::Zero();
+  Vector6d b_m = Vector6d::Zero();
   Vector6d delta_lin = Vector6d::Zero();
   int used = 0;
   for (int it = 0; it < options.iterations; ++it) {
@@ -362,12 +368,16 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
   }
   // A mixture prior: the posterior of each component under the same
   // linearised measurements (information A_m, and b = b_m + A_m delta_lin in
-  // r's tangent), with its weight times its marginal likelihood:
+  // r's tangent: the terms were linearised at delta_lin), with its weight
+  // times its marginal likelihood:
   //   Lambda_j = S_j^-1 + A_m, eta_j = S_j^-1 d_j + b, delta_j = Lambda_j^-1 eta_j,
   //   log w'_j = log w_j - (log|S_j| + log|Lambda_j| - eta_j^T delta_j + d_j^T S_j^-1 d_j) / 2,
-  // d_j = Log(T_r^-1 T_j); S_j is taken as given in r's tangent (the
-  // hypotheses are fractions of a degree apart). Component r gets the
-  // Gauss-Newton result above, the same formula.
+  // d_j = Log(T_r^-1 T_j). S_j is used as if given in r's tangent (exact to
+  // first order within r's group, 1 degree). For r itself this is the
+  // Gauss-Newton step above: delta_lin + Lambda^-1 (b_m - S^-1 delta_lin) =
+  // Lambda^-1 (b_m + A_m delta_lin). Components outside r's group are
+  // measured by the terms linearised at r, far from them, and their weights
+  // vanish: in effect the choice of r is a hard choice per particle.
   const Vector6d b = b_m + A_m * delta_lin;
   std::vector<double> log_w(prior.size());
   std::vector<Vector6d> means(prior.size());
@@ -392,6 +402,11 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
     const Vector6d& mean = j == r ? delta : means[j];
     const Matrix6d& cov = j == r ? Sigma : covs[j];
     q.Add(T_r * SE3::Exp(mean), RegularizeCovariance(cov, floor), std::exp(log_w[j] - max_log_w));
+  }
+  if (q.empty()) {  // no finite weight (NaN terms): the prior, as on too few measurements
+    if (used_out) *used_out = 0;
+    for (size_t j = 0; j < prior.size(); ++j)
+      q.Add(prior.mean(j), RegularizeCovariance(prior.covariance(j), floor), prior.weight(j));
   }
   return q;
 }

@@ -13,7 +13,7 @@ namespace rsslam {
 // these per particle and measured feature, tens of thousands a KITTI frame
 // (the landmark EKF update and FastSLAM 2.0's pose update).
 // False when a pivot is not positive (S not positive definite), as Eigen's
-// LLT, and also when it is NaN, where Eigen reports success. The inverse and
+// LLT, and also when it is NaN or infinite, where Eigen reports success. The inverse and
 // log det follow from L; det L as one product is fine for pixel-unit S (it
 // would underflow only with pivots near 1e-100).
 template <int D>
@@ -24,7 +24,7 @@ inline bool CholeskyInverse(const Eigen::Matrix<double, D, D>& S, Eigen::Matrix<
   for (int j = 0; j < D; ++j) {
     double d = S(j, j);
     for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
-    if (!(d > 0)) return false;
+    if (!(d > 0) || !std::isfinite(d)) return false;
     L(j, j) = std::sqrt(d);
     det_L *= L(j, j);
     for (int i = j + 1; i < D; ++i) {
@@ -58,7 +58,7 @@ inline bool CholeskyMahalanobis(const Eigen::Matrix<double, D, D>& S, const Eige
   for (int j = 0; j < D; ++j) {
     double d = S(j, j);
     for (int k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
-    if (!(d > 0)) return false;
+    if (!(d > 0) || !std::isfinite(d)) return false;
     L(j, j) = std::sqrt(d);
     for (int i = j + 1; i < D; ++i) {
       double v = S(i, j);

@@ -38,6 +38,7 @@ void BindVoxelMapOptions(Binder& b, VoxelMapOptions* o);
 
 // proposals/
 void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o);
+void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o);
 void BindFastSlam2Options(Binder& b, FastSlam2Options* o);
 void BindRansacOptions(Binder& b, RansacOptions* o);
 void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o);

@@ -138,13 +138,15 @@ MotionPrior ConstantVelocityPrior(const ConstantVelocityOptions& options);
 
 // `prior` updated by the frame's measurements of the particle's own
 // landmarks (context: the frame, the sensor and the landmark ids): the
-// FastSLAM 2.0 update above, Gauss-Newton on the heaviest component. A
-// mixture prior gives the mixture posterior: every component updated by the
-// same linearised measurements and reweighted by its marginal likelihood
-// (the Gaussian-sum filter's update, Alspach and Sorenson 1972). Covariances
-// are floored at 1e-5 m / 1e-6 rad. *used, if given: the measurements inside
-// the gate; below options.min_measurements the prior itself is returned
-// (floored) and *used is 0. Throws std::invalid_argument on an empty prior.
+// FastSLAM 2.0 update above. A mixture prior gives the mixture posterior:
+// Gauss-Newton at one component, chosen by the measurements among groups of
+// nearby components, then every component updated by the same linearised
+// measurements and reweighted by its marginal likelihood (the Gaussian-sum
+// filter's update, Alspach and Sorenson 1972). Covariances are floored at
+// 1e-5 m / 1e-6 rad. *used, if given: the measurements inside the gate;
+// below options.min_measurements the prior itself is returned (floored) and
+// *used is 0. Throws std::invalid_argument on an empty prior or invalid
+// options.
 SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3GaussianMixture& prior,
                                            const ProposalContext& context,
                                            const PoseUpdateOptions& options, int* used = nullptr);

@@ -59,7 +59,9 @@ struct RansacProposalOptions {
   // of FastSLAM 2.0's update by the particle's own landmarks
   // (motion_proposals.h, UpdatePoseWithLandmarks), and the pose is drawn
   // from the posterior mixture. The hypotheses come from two frames; the
-  // update brings in the map the particle has built over many.
+  // update brings in the map the particle has built over many. It updates
+  // whatever Density would sample: the degenerate frames' fallback and
+  // rotation-only mixtures too (there the map gives the translation).
   bool map_update = false;
   PoseUpdateOptions pose_update;
 
