@@ -538,17 +538,28 @@ TEST(ImuProposal, NoiseFreeImuPredictsTheTruePose) {
   EXPECT_TRUE(SameBits(proposal.Density(p).mean(0), cv));
 }
 
+// Frame k of a smooth stereo scene, with FastSLAM warmed up on the frames
+// before it (particle 0 has a map). Not copyable: the context points into it.
+struct WarmedUpFrame {
+  static constexpr int k = 6;
+  Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
+  std::unique_ptr<FastSlam> slam = WarmUp(scene, k);
+  ProposalContext context = ContextFor(scene, *slam, k);
+  WarmedUpFrame() = default;
+  WarmedUpFrame(const WarmedUpFrame&) = delete;
+  const Particle& particle() const { return slam->particles()[0]; }
+  const SE3& truth() const { return scene.truth[k].T_w_c; }
+};
+
 // The update of a mixture prior (map_update): a hypothesis 5 degrees off,
 // heavier than the right one, neither sets the linearisation nor keeps its
 // weight; the right one's posterior is the one-component update's, bit for
 // bit.
 TEST(UpdatePoseWithLandmarks, MixturePosteriorFollowsTheMapNotThePriorWeights) {
-  const int k = 6;
-  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
-  const auto slam = WarmUp(scene, k);
-  const Particle& p = slam->particles()[0];
-  const ProposalContext c = ContextFor(scene, *slam, k);
-  const SE3& truth = scene.truth[k].T_w_c;
+  const WarmedUpFrame w;
+  const Particle& p = w.particle();
+  const ProposalContext& c = w.context;
+  const SE3& truth = w.truth();
   Vector6d near_offset, far_offset, prior_std;
   near_offset << 0.02, -0.015, 0.01, 0.0005, -0.0004, 0.0003;
   far_offset << 0.0, 0.0, 0.0, 0.0, 5.0 * M_PI / 180, 0.0;
@@ -585,7 +596,7 @@ TEST(UpdatePoseWithLandmarks, MixturePosteriorFollowsTheMapNotThePriorWeights) {
   EXPECT_LT(q_near.covariance(0).trace(), 0.5 * S.trace());
   // No landmarks found: the prior, floored, and used = 0.
   ProposalContext none = c;
-  const std::vector<int64_t> unknown_ids(scene.frames[k].features.size(), -5);
+  const std::vector<int64_t> unknown_ids(w.scene.frames[w.k].features.size(), -5);
   none.landmark_ids = &unknown_ids;
   const SE3GaussianMixture q_none = UpdatePoseWithLandmarks(p, prior, none, options, &used);
   EXPECT_EQ(used, 0);
@@ -601,12 +612,10 @@ TEST(UpdatePoseWithLandmarks, MixturePosteriorFollowsTheMapNotThePriorWeights) {
 // - log N(d_2; 0, S_2 + C), d_j the component's offset from that pose. A
 // duplicated component keeps half the weight and the same posterior.
 TEST(UpdatePoseWithLandmarks, MixtureWeightsAreTheComponentsMarginalLikelihoods) {
-  const int k = 6;
-  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 12);
-  const auto slam = WarmUp(scene, k);
-  const Particle& p = slam->particles()[0];
-  const ProposalContext c = ContextFor(scene, *slam, k);
-  const SE3& truth = scene.truth[k].T_w_c;
+  const WarmedUpFrame w;
+  const Particle& p = w.particle();
+  const ProposalContext& c = w.context;
+  const SE3& truth = w.truth();
   Vector6d o1, o2, std1, std2, broad;
   o1 << 0.004, 0.0, 0.002, 0.001, 0.0, 0.0;
   o2 << -0.003, 0.004, 0.0, 0.0, -0.001, 0.0005;
