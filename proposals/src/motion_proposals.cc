@@ -218,8 +218,7 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
     const VecD r = (m.z - pred.z).head<D>();
     const MatD R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
     const MatD Q = Hl * m.landmark->P * Hl.transpose() + R;
-    const Eigen::Matrix<double, D, 6> H_Sigma = H * Sigma;
-    const MatD S = Q + H_Sigma * H.transpose();
+    const MatD S = Q + H * Sigma * H.transpose();
     double m2;
     if (!CholeskyMahalanobis<D>(S, r, &m2)) continue;
     if (!(m2 <= gate)) continue;  // outlier against the current pose belief
@@ -355,18 +354,17 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
     delta += A_ldlt.solve(b_m - prior_info * delta);
     Sigma = A_ldlt.solve(Matrix6d::Identity());
   }
-  if (used_out) *used_out = used < options.min_measurements ? 0 : used;
-  SE3GaussianMixture q;
-  if (used < options.min_measurements) {
+  // Too few measurements, or (below) no finite weight: the prior, floored.
+  auto floored_prior = [&] {
+    if (used_out) *used_out = 0;
+    SE3GaussianMixture p;
     for (size_t j = 0; j < prior.size(); ++j)
-      q.Add(prior.mean(j), RegularizeCovariance(prior.covariance(j), floor), prior.weight(j));
-    return q;
-  }
-  if (prior.size() == 1) {
-    q.Add(T_r * SE3::Exp(delta), RegularizeCovariance(Sigma, floor), 1.0);
-    return q;
-  }
-  // A mixture prior: the posterior of each component under the same
+      p.Add(prior.mean(j), RegularizeCovariance(prior.covariance(j), floor), prior.weight(j));
+    return p;
+  };
+  if (used < options.min_measurements) return floored_prior();
+  if (used_out) *used_out = used;
+  // A mixture prior (one component is the same with w = 1): the posterior of each component under the same
   // linearised measurements (information A_m, and b = b_m + A_m delta_lin in
   // r's tangent: the terms were linearised at delta_lin), with its weight
   // times its marginal likelihood:
@@ -397,18 +395,14 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
                0.5 * (log_det_S + log_det_L - eta.dot(means[j]) + d.dot(S_inv * d));
     if (std::isfinite(log_w[j])) max_log_w = std::max(max_log_w, log_w[j]);
   }
+  SE3GaussianMixture q;
   for (size_t j = 0; j < prior.size(); ++j) {
     if (!std::isfinite(log_w[j])) continue;
     const Vector6d& mean = j == r ? delta : means[j];
     const Matrix6d& cov = j == r ? Sigma : covs[j];
     q.Add(T_r * SE3::Exp(mean), RegularizeCovariance(cov, floor), std::exp(log_w[j] - max_log_w));
   }
-  if (q.empty()) {  // no finite weight (NaN terms): the prior, as on too few measurements
-    if (used_out) *used_out = 0;
-    for (size_t j = 0; j < prior.size(); ++j)
-      q.Add(prior.mean(j), RegularizeCovariance(prior.covariance(j), floor), prior.weight(j));
-  }
-  return q;
+  return q.empty() ? floored_prior() : q;
 }
 
 PoseSample FastSlam2Proposal::Sample(const ParticleView& view, CounterRng& rng) const {
