@@ -269,6 +269,38 @@ TEST_P(EveryRansacProposalWithMapUpdate, SamplesFiniteDeterministicAndLogQIsThei
   CheckSamplesAndDensity(GetParam(), /*map_update=*/true);
 }
 
+// And what is sampled is the hypotheses' mixture narrowed by the map: its
+// heaviest component is tighter than the hypotheses' heaviest.
+TEST_P(EveryRansacProposalWithMapUpdate, TheMapNarrowsTheHypotheses) {
+  const ProposalType type = GetParam();
+  const int k = 12;
+  const Scene scene = MakeScene(SensorFor(type), TrajectoryProfile::kSmooth, k + 1, 3);
+  const auto slam = WarmUp(scene, k);
+  ProposalOptions options = TestOptions(scene);
+  options.ransac.map_update = true;
+  const auto proposal = CreateProposal(type, options);
+  proposal->Prepare(ContextFor(scene, *slam, k));
+  const Particle& p = slam->particles()[0];
+  SE3GaussianMixture updated, hypotheses;
+  if (const auto* mono = dynamic_cast<const RsMono5ptProposal*>(proposal.get())) {
+    updated = mono->Density(p);
+    hypotheses = mono->HypothesisDensity(p);
+  } else {
+    const auto* stereo = dynamic_cast<const RsStereo3ptProposal*>(proposal.get());
+    ASSERT_NE(stereo, nullptr);
+    updated = stereo->Density(p);
+    hypotheses = stereo->HypothesisDensity(p);
+  }
+  auto heaviest_trace = [](const SE3GaussianMixture& q) {
+    size_t h = 0;
+    for (size_t j = 1; j < q.size(); ++j)
+      if (q.weight(j) > q.weight(h)) h = j;
+    return q.covariance(h).trace();
+  };
+  ASSERT_FALSE(updated.empty());
+  EXPECT_LT(heaviest_trace(updated), 0.5 * heaviest_trace(hypotheses)) << ToString(type);
+}
+
 INSTANTIATE_TEST_SUITE_P(ByName, EveryRansacProposalWithMapUpdate,
                          ::testing::Values(ProposalType::kRsMono5pt, ProposalType::kRsMono5ptSingle,
                                            ProposalType::kRsStereo3pt, ProposalType::kRsStereo3ptSingle),
