@@ -10,7 +10,7 @@ dataset:
 # estimates it from the first 50 frames' images, no ground truth used
 # (proposals/stereo_self_calibration.h; metrics.json "self_calibration").
 # frames: 0 runs with the published calibration; a monocular run
-# (dataset.sensor: mono) needs frames: 0 too, as kitti_mono.sweep.yaml sets.
+# (dataset.sensor: mono) needs frames: 0 too, as kitti_mono_base.yaml sets.
 self_calibration: {frames: 50}
 estimator:
   kind: fastslam
