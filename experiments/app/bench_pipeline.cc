@@ -33,6 +33,7 @@ namespace fs = std::filesystem;
 struct Case {
   std::string name;
   std::string config;  // YAML
+  bool target = true;  // issue 10's 30 fps is asked of it (100 particles, the paper's proposal)
 };
 
 // User + system CPU time of this process so far, ms.
@@ -53,28 +54,29 @@ std::vector<Case> Cases() {
   const fs::path world = "experiments/worlds/street_erratic.yaml";
   if (!fs::is_regular_file(world))
     throw InputError(world.string(), 0, "world file not found (run from the repository root)");
-  const std::string fastslam =
-      "estimator: {kind: fastslam, proposal: PROPOSAL,"
-      " fastslam: {num_particles: 100, num_threads: 2}}\n"
-      "output: {progress: false, map_ply: false}\n";
-  auto with = [&](std::string text, const std::string& proposal) {
-    std::string tail = fastslam;
-    tail.replace(tail.find("PROPOSAL"), 8, proposal);
-    return text + tail;
+  // The proposal with 100 particles, or with map_update and 10 (as accurate
+  // on KITTI: README, proposal distributions).
+  auto with = [&](std::string text, const std::string& proposal, bool map_update = false) {
+    return text + "estimator: {kind: fastslam, proposal: " + proposal +
+           ", fastslam: {num_particles: " + (map_update ? "10" : "100") + ", num_threads: 2}" +
+           (map_update ? ", proposals: {ransac: {map_update: true}}" : "") +
+           "}\noutput: {progress: false, map_ply: false}\n";
   };
   std::vector<Case> cases;
   // kitti_base.yaml's dataset, without the calibration pass (it runs before
   // the run's clock starts, but would double the benchmark's time).
+  auto kitti_dataset = [&](const std::string& seq) {
+    return "dataset: {kind: kitti, path: " + kitti.string() + ", sequence: \"" + seq +
+           "\", sensor: stereo}\n";
+  };
   for (const std::string seq : {"01", "06"})
-    cases.push_back({"kitti_" + seq + " stereo rs_stereo_3pt",
-                     with("dataset: {kind: kitti, path: " + kitti.string() + ", sequence: \"" +
-                              seq + "\", sensor: stereo}\n",
-                          "rs_stereo_3pt")});
+    cases.push_back({"kitti_" + seq + " stereo rs_stereo_3pt", with(kitti_dataset(seq), "rs_stereo_3pt")});
   // demo_street_mono.yaml at 100 particles: 640x480, 500 ORB features.
-  cases.push_back({"street_640x480 mono rs_mono_5pt",
-                   with("dataset: {kind: sim, path: " + world.string() + ", sensor: mono}\n"
-                        "frontend: {features: {num_features: 500}}\nseeds: {filter: 1}\n",
-                        "rs_mono_5pt")});
+  const std::string street = "dataset: {kind: sim, path: " + world.string() +
+                             ", sensor: mono}\nfrontend: {features: {num_features: 500}}\nseeds: {filter: 1}\n";
+  cases.push_back({"street_640x480 mono rs_mono_5pt", with(street, "rs_mono_5pt")});
+  cases.push_back({"kitti_01 stereo, map_update, N=10", with(kitti_dataset("01"), "rs_stereo_3pt", true), false});
+  cases.push_back({"street mono, map_update, N=10", with(street, "rs_mono_5pt", true), false});
   return cases;
 }
 
@@ -82,8 +84,8 @@ std::vector<std::string> Run(bool quick) {
   const std::vector<Case> cases = Cases();
   const int reps = quick ? 1 : 3;
   const fs::path tmp = fs::temp_directory_path() / ("rsslam_bench_pipeline_" + std::to_string(getpid()));
-  std::printf("pipeline: rsslam run end to end, 100 particles, FastSLAM on 2 threads, %d "
-              "interleaved run(s) a case, medians; Hamming kernel %s\n",
+  std::printf("pipeline: rsslam run end to end, 100 particles (N=10: with map_update), FastSLAM on "
+              "2 threads, %d interleaved run(s) a case, medians; Hamming kernel %s\n",
               reps, ToString(HammingKernelInUse()));
   std::vector<std::vector<double>> fps(cases.size()), ms(cases.size()), cpu(cases.size());
   std::vector<size_t> frames(cases.size(), 0);
@@ -114,7 +116,7 @@ std::vector<std::string> Run(bool quick) {
     const double f = BenchMedian(fps[c]);
     std::printf("%-34s %7zu %9.1f %10.1f %5.1f-%-5.1f %12.1f %s\n", cases[c].name.c_str(),
                 frames[c], f, BenchMedian(ms[c]), *lo, *hi, BenchMedian(cpu[c]),
-                f >= 30 ? "met" : "not met");
+                !cases[c].target ? "(not asked)" : f >= 30 ? "met" : "not met");
     std::ostringstream json;
     json << "{\"case\": \"" << cases[c].name << "\", \"frames\": " << frames[c]
          << ", \"runs\": " << reps << ", \"fps_median\": " << f << ", \"fps_min\": " << *lo
