@@ -208,9 +208,27 @@ void CheckSamplesAndDensity(ProposalType type, bool map_update) {
     ASSERT_EQ(Eigen::LLT<Matrix6d>(G).info(), Eigen::Success);
     g.push_back({centre, offset, G.inverse(), std::log(w) - 0.5 * std::log(G.determinant()) - 3.0 * std::log(2.0 * M_PI)});
   };
-  std::optional<SE3GaussianMixture> mixture;
-  if (const auto* mono = dynamic_cast<const RsMono5ptProposal*>(proposal.get())) mixture = mono->Density(*view.particle);
-  if (const auto* stereo = dynamic_cast<const RsStereo3ptProposal*>(proposal.get())) mixture = stereo->Density(*view.particle);
+  std::optional<SE3GaussianMixture> mixture, hypotheses;
+  if (const auto* mono = dynamic_cast<const RsMono5ptProposal*>(proposal.get())) {
+    mixture = mono->Density(*view.particle);
+    hypotheses = mono->HypothesisDensity(*view.particle);
+  }
+  if (const auto* stereo = dynamic_cast<const RsStereo3ptProposal*>(proposal.get())) {
+    mixture = stereo->Density(*view.particle);
+    hypotheses = stereo->HypothesisDensity(*view.particle);
+  }
+  if (map_update) {
+    // What is sampled is the hypotheses' mixture narrowed by the map: its
+    // heaviest component is at least twice as tight as the hypotheses'.
+    ASSERT_TRUE(mixture && hypotheses && !mixture->empty()) << ToString(type);
+    auto heaviest_trace = [](const SE3GaussianMixture& q) {
+      size_t h = 0;
+      for (size_t j = 1; j < q.size(); ++j)
+        if (q.weight(j) > q.weight(h)) h = j;
+      return q.covariance(h).trace();
+    };
+    EXPECT_LT(heaviest_trace(*mixture), 0.5 * heaviest_trace(*hypotheses)) << ToString(type);
+  }
   if (mixture && mixture->size() > 1) {
     double wsum = 0;
     for (size_t c = 0; c < mixture->size(); ++c) wsum += mixture->weight(c);
@@ -262,43 +280,12 @@ INSTANTIATE_TEST_SUITE_P(ByName, EveryProposal, ::testing::ValuesIn(AllProposalT
                          });
 
 // The same with map_update: the hypotheses' mixture updated by the
-// particle's landmarks is what is sampled, and log_q is its density.
+// particle's landmarks is what is sampled (narrower than the hypotheses'),
+// and log_q is its density.
 class EveryRansacProposalWithMapUpdate : public ::testing::TestWithParam<ProposalType> {};
 
 TEST_P(EveryRansacProposalWithMapUpdate, SamplesFiniteDeterministicAndLogQIsTheirDensity) {
   CheckSamplesAndDensity(GetParam(), /*map_update=*/true);
-}
-
-// And what is sampled is the hypotheses' mixture narrowed by the map: its
-// heaviest component is tighter than the hypotheses' heaviest.
-TEST_P(EveryRansacProposalWithMapUpdate, TheMapNarrowsTheHypotheses) {
-  const ProposalType type = GetParam();
-  const int k = 12;
-  const Scene scene = MakeScene(SensorFor(type), TrajectoryProfile::kSmooth, k + 1, 3);
-  const auto slam = WarmUp(scene, k);
-  ProposalOptions options = TestOptions(scene);
-  options.ransac.map_update = true;
-  const auto proposal = CreateProposal(type, options);
-  proposal->Prepare(ContextFor(scene, *slam, k));
-  const Particle& p = slam->particles()[0];
-  SE3GaussianMixture updated, hypotheses;
-  if (const auto* mono = dynamic_cast<const RsMono5ptProposal*>(proposal.get())) {
-    updated = mono->Density(p);
-    hypotheses = mono->HypothesisDensity(p);
-  } else {
-    const auto* stereo = dynamic_cast<const RsStereo3ptProposal*>(proposal.get());
-    ASSERT_NE(stereo, nullptr);
-    updated = stereo->Density(p);
-    hypotheses = stereo->HypothesisDensity(p);
-  }
-  auto heaviest_trace = [](const SE3GaussianMixture& q) {
-    size_t h = 0;
-    for (size_t j = 1; j < q.size(); ++j)
-      if (q.weight(j) > q.weight(h)) h = j;
-    return q.covariance(h).trace();
-  };
-  ASSERT_FALSE(updated.empty());
-  EXPECT_LT(heaviest_trace(updated), 0.5 * heaviest_trace(hypotheses)) << ToString(type);
 }
 
 INSTANTIATE_TEST_SUITE_P(ByName, EveryRansacProposalWithMapUpdate,
