@@ -721,6 +721,43 @@ TEST(FastSlam, FarStereoPointsStartInInverseDepth) {
   EXPECT_GT(xyz, 0);
 }
 
+// The depth of a monocular landmark after its second view (frames 0 and 4,
+// true motion): measurement_models.h UpdateInverseDepthAtSecondView against
+// one EKF step at the prior depth (iterated_first_update false).
+double MedianSecondViewDepthError(bool iterated) {
+  Scenario sc = MakeScenario(SensorKind::kMono, 5, 0.0, 300, 9);
+  FastSlamOptions options;
+  options.num_particles = 1;
+  options.iterated_first_update = iterated;
+  FastSlam slam(options, sc.sensor, std::make_shared<NoisyOdometryProposal>(sc.truth, 1e-6, 1e-7));
+  slam.Initialize(sc.truth[0].T_w_c);
+  slam.Step(sc.sim->Frame(0));
+  slam.Step(sc.sim->Frame(4));
+  const LandmarkMap map = slam.BestMap();
+  std::vector<double> errors;
+  const Eigen::Vector3d anchor = sc.truth[0].T_w_c.translation();
+  map.ForEach([&](int64_t id, const Landmark& l) {
+    if (l.num_observed < 2 || id >= static_cast<int64_t>(sc.sim->points_w().size())) return;
+    const Eigen::Vector3d& p = sc.sim->points_w()[static_cast<size_t>(id)];
+    // Points within 4 m: the 30 cm baseline gives them parallax.
+    if ((p - anchor).norm() > 4.0) return;
+    errors.push_back((l.PointWorld() - p).norm() / (p - anchor).norm());
+  });
+  EXPECT_GT(errors.size(), 20u);
+  std::sort(errors.begin(), errors.end());
+  return errors.empty() ? 1.0 : errors[errors.size() / 2];
+}
+
+TEST(FastSlam, MonocularSecondViewSetsNearDepths) {
+  const double iterated = MedianSecondViewDepthError(true);
+  const double one_step = MedianSecondViewDepthError(false);
+  std::cout << "[fastslam numbers] mono, median relative depth error of points within 4 m after "
+               "the second view: iterated "
+            << iterated << ", one EKF step " << one_step << "\n";
+  EXPECT_LT(iterated, 0.1);
+  EXPECT_GT(one_step, 2 * iterated);
+}
+
 TEST(FastSlam, WritesTheBestMapAsPly) {
   Scenario sc = MakeStereoScenario(3, 0.0, 50, 2);
   FastSlamOptions options;

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
+#include <stdexcept>
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
@@ -219,6 +221,120 @@ TEST(InverseDepth, LinearityIndexFallsWithParallaxAndDepthCertainty) {
   Landmark certain = l;
   certain.P(2, 2) = 1e-6;
   EXPECT_LT(LinearityIndex(certain, Eigen::Vector3d::Zero()), at_anchor);
+}
+
+// Two views of a near point, for UpdateInverseDepthAtSecondView: camera 1 at
+// the origin, camera 2 moved forward and right, the point 1.3 m away (inverse
+// depth 0.77, against the prior's 0.1 +- 0.5).
+struct SecondView {
+  SensorModel sensor = MakeSensor(SensorKind::kMono);
+  SE3 T1;  // identity
+  SE3 T2 = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.1, 0.0, 0.6));
+  Eigen::Vector3d p_w = Eigen::Vector3d(0.5, 0.1, 1.2);
+  Eigen::Vector2d Pixel(const SE3& T, const Eigen::Vector3d& p) const {
+    return sensor.camera.Project(T.Inverse() * p);
+  }
+  Landmark Make(const Eigen::Vector2d& uv1, double rho0 = 0.1) const {
+    const PinholeCamera& c = sensor.camera;
+    return MakeInverseDepthLandmark(T1, uv1, c.fx, c.fy, c.cx, c.cy, 1.0, rho0, 0.5);
+  }
+};
+
+TEST(SecondView, IteratedUpdateReachesANearDepthThatOneEkfStepDoesNot) {
+  const SecondView v;
+  const Eigen::Vector2d z = v.Pixel(v.T2, v.p_w);
+  const double rho_true = 1.0 / v.p_w.norm();
+  Landmark iterated = v.Make(v.Pixel(v.T1, v.p_w));
+  const EkfUpdateResult r =
+      UpdateInverseDepthAtSecondView(&iterated, v.sensor, v.T2, z, Eigen::Matrix2d::Identity(), 13.82);
+  ASSERT_TRUE(r.valid);
+  ASSERT_TRUE(r.updated);
+  // The prior (0.1 +- 0.5) pulls the depth slightly; the two views dominate.
+  EXPECT_NEAR(iterated.x[2], rho_true, 0.01 * rho_true);
+  EXPECT_LT(std::sqrt(iterated.P(2, 2)), 0.05 * rho_true);
+  EXPECT_TRUE(IsSymmetricPositiveDefinite(iterated.P));
+  // Noise-free pixels: the distance is the prior's term, ((rho - rho0) / sigma)^2.
+  const double prior_term = std::pow((iterated.x[2] - 0.1) / 0.5, 2);
+  EXPECT_NEAR(r.mahalanobis2, prior_term, 0.02 * prior_term);
+  // One EKF step linearised at the prior depth (10 m) lands far off.
+  Landmark one_step = v.Make(v.Pixel(v.T1, v.p_w));
+  const Prediction pred = Predict(v.sensor, one_step, v.T2);
+  ASSERT_TRUE(pred.valid);
+  Eigen::Vector3d z3 = Eigen::Vector3d::Zero();
+  z3.head<2>() = z;
+  UpdateLandmark(&one_step, 2, z3, pred.z, pred.H_landmark, Eigen::Matrix3d::Identity());
+  std::cout << "[measurement numbers] second view, inverse depth: true " << rho_true << ", iterated "
+            << iterated.x[2] << ", one EKF step " << one_step.x[2] << "\n";
+  EXPECT_GT(std::abs(one_step.x[2] - rho_true), 0.2 * rho_true);
+}
+
+TEST(SecondView, APixelOffTheEpipolarLineIsGatedAndOneOnItSetsAnotherDepth) {
+  const SecondView v;
+  const Eigen::Vector2d z = v.Pixel(v.T2, v.p_w);
+  // The epipolar direction at z: the pixels of the anchor ray at other depths.
+  const Eigen::Vector2d along = (v.Pixel(v.T2, 1.1 * v.p_w) - v.Pixel(v.T2, 0.9 * v.p_w)).normalized();
+  const Eigen::Vector2d normal(-along.y(), along.x());
+  Landmark l_along = v.Make(v.Pixel(v.T1, v.p_w));
+  const EkfUpdateResult r_along = UpdateInverseDepthAtSecondView(
+      &l_along, v.sensor, v.T2, z + 4.0 * along, Eigen::Matrix2d::Identity(), 13.82);
+  ASSERT_TRUE(r_along.updated);
+  EXPECT_GT(std::abs(l_along.x[2] - 1.0 / v.p_w.norm()), 0.01);
+  // 9 px across the line: beyond the gate, statistics only, the landmark unchanged.
+  Landmark l_out = v.Make(v.Pixel(v.T1, v.p_w));
+  const Landmark before = l_out;
+  const EkfUpdateResult r_out = UpdateInverseDepthAtSecondView(
+      &l_out, v.sensor, v.T2, z + 9.0 * normal, Eigen::Matrix2d::Identity(), 13.82);
+  EXPECT_TRUE(r_out.valid);
+  EXPECT_FALSE(r_out.updated);
+  EXPECT_GT(r_out.mahalanobis2, 13.82);
+  EXPECT_EQ(l_out.x, before.x);
+  EXPECT_EQ(l_out.P, before.P);
+}
+
+// With the prior a draw around the true depth (as the angles' is, from the
+// noisy first pixel), the distance at the solution is chi-square with 2 dof
+// (5 observations, 3 unknowns).
+TEST(SecondView, StatisticIsChiSquareTwoUnderPixelNoise) {
+  const SecondView v;
+  CounterRng rng(7, 0, 0, 0u);
+  const int n = 4000;
+  double sum = 0;
+  int beyond_95 = 0;
+  double rho_error = 0;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector2d uv1 = v.Pixel(v.T1, v.p_w) + Eigen::Vector2d(rng.Normal(), rng.Normal());
+    const Eigen::Vector2d z = v.Pixel(v.T2, v.p_w) + Eigen::Vector2d(rng.Normal(), rng.Normal());
+    Landmark l = v.Make(uv1, 1.0 / v.p_w.norm() + 0.5 * rng.Normal());
+    const EkfUpdateResult r =
+        UpdateInverseDepthAtSecondView(&l, v.sensor, v.T2, z, Eigen::Matrix2d::Identity(), 1e9);
+    ASSERT_TRUE(r.updated);
+    sum += r.mahalanobis2;
+    beyond_95 += r.mahalanobis2 > 5.991;
+    rho_error += (l.x[2] - 1.0 / v.p_w.norm()) / n;
+  }
+  EXPECT_NEAR(sum / n, 2.0, 0.12);
+  EXPECT_NEAR(double(beyond_95) / n, 0.05, 0.012);
+  EXPECT_LT(std::abs(rho_error), 0.02 / v.p_w.norm());  // mean depth error under 2%
+}
+
+TEST(SecondView, APixelOnlyAPointBehindTheAnchorExplainsIsNotUsed) {
+  SecondView v;
+  // Camera 2 backs away 3 m; the point seen is 1 m behind camera 1 on the anchor ray.
+  v.T2 = SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -3.0));
+  const Eigen::Vector3d m = Eigen::Vector3d(0.3, 0.1, 1.0).normalized();
+  Landmark l = v.Make(v.Pixel(v.T1, m));
+  const Landmark before = l;
+  const EkfUpdateResult r = UpdateInverseDepthAtSecondView(&l, v.sensor, v.T2, v.Pixel(v.T2, -1.0 * m),
+                                                          Eigen::Matrix2d::Identity(), 13.82);
+  EXPECT_FALSE(r.updated);
+  if (r.valid) {
+    EXPECT_GT(r.mahalanobis2, 1e3);
+  }
+  EXPECT_EQ(l.x, before.x);
+  Landmark xyz;
+  EXPECT_THROW(UpdateInverseDepthAtSecondView(&xyz, v.sensor, v.T2, Eigen::Vector2d::Zero(),
+                                              Eigen::Matrix2d::Identity(), 13.82),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -684,6 +684,59 @@ TEST(UpdatePoseWithLandmarks, MixtureWeightsAreTheComponentsMarginalLikelihoods)
   }
 }
 
+// A monocular landmark seen once has the prior's depth, so its measurement
+// says nothing about the step length: with epipolar_first_sightings the
+// update by such landmarks alone leaves the prior's variance along the
+// motion (and uses all of them); their full 2-dof terms, linearised at the
+// prior depth, shrink it as if the depth were known.
+TEST(UpdatePoseWithLandmarks, MonocularFirstSightingsDoNotMeasureTheStepLength) {
+  const int k = 1;  // after frame 0 alone, whose tracks are all seen once
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, k + 1, 21, 0.0, 4.0);
+  const auto slam = WarmUp(scene, k);
+  ProposalContext c = ContextFor(scene, *slam, k);
+  const Particle& p = slam->particles()[0];
+  ParticleLandmarks landmarks(p);
+  const FrameMeasurements& frame = scene.frames[k];
+  std::vector<int64_t> first_sightings(frame.features.size(), -5);  // -5: no landmark
+  int n = 0;
+  for (size_t j = 0; j < frame.features.size(); ++j) {
+    const Landmark* l = landmarks.Find(frame.features[j].track_id);
+    if (l && l->kind == LandmarkKind::kInverseDepth && l->num_observed == 1) {
+      first_sightings[j] = frame.features[j].track_id;
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 10);
+  c.landmark_ids = &first_sightings;
+  const SE3& truth = scene.truth[k].T_w_c;
+  Vector6d prior_std;
+  prior_std << 0.03, 0.03, 0.03, 0.003, 0.003, 0.003;
+  SE3GaussianMixture prior;
+  prior.Add(truth, Matrix6d(prior_std.cwiseAbs2().asDiagonal()), 1.0);
+  // The motion's direction in the tangent of the pose (right perturbation: body frame).
+  const Eigen::Vector3d d =
+      (truth.rotation().transpose() * (truth.translation() - scene.truth[k - 1].T_w_c.translation())).normalized();
+  auto variance_along = [&](const Matrix6d& S) { return d.dot(S.topLeftCorner<3, 3>() * d); };
+  PoseUpdateOptions on, off;
+  off.epipolar_first_sightings = false;
+  int used_on = 0, used_off = 0;
+  const SE3GaussianMixture q_on = UpdatePoseWithLandmarks(p, prior, c, on, &used_on);
+  const SE3GaussianMixture q_off = UpdatePoseWithLandmarks(p, prior, c, off, &used_off);
+  EXPECT_EQ(used_on, n);
+  ASSERT_GT(used_off, 0);
+  const double v0 = prior_std[0] * prior_std[0];
+  const double ratio_on = variance_along(q_on.covariance(0)) / v0;
+  const double ratio_off = variance_along(q_off.covariance(0)) / v0;
+  std::cout << "[proposals numbers] " << n << " first sightings (" << used_on << " / " << used_off
+            << " used): posterior variance along the motion / prior's, epipolar " << ratio_on
+            << ", 2-dof at the prior depth " << ratio_off << "\n";
+  EXPECT_GT(ratio_on, 0.99);
+  EXPECT_LT(ratio_off, 0.8);  // 0.69 measured
+  // Across the motion and in rotation the epipolar terms do inform.
+  const double rotation_trace = q_on.covariance(0).bottomRightCorner<3, 3>().trace();
+  EXPECT_LT(rotation_trace, 0.5 * 3 * prior_std[3] * prior_std[3]);
+}
+
 // FastSLAM 2.0 updates its prior with the frame's measurements of the
 // particle's landmarks, found through the filter's landmark ids (after a loop
 // closure a track updates an old landmark, not the one of its own id).

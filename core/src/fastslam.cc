@@ -523,8 +523,14 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       if (!maybe_delete(id, l)) store(id, std::move(l));
       continue;
     }
+    const Eigen::Matrix3d noise = sensor_.Noise(z, frame.pixel_sigma);
+    // A monocular landmark seen for the second time: its depth from the two views.
+    const bool second_view = options_.iterated_first_update && sensor_.kind == SensorKind::kMono &&
+                             l.kind == LandmarkKind::kInverseDepth && l.num_observed <= 1;
     const EkfUpdateResult upd =
-        UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, sensor_.Noise(z, frame.pixel_sigma), gate);
+        second_view ? UpdateInverseDepthAtSecondView(&l, sensor_, T_w_c, z.head<2>(),
+                                                     noise.topLeftCorner<2, 2>(), gate)
+                    : UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, noise, gate);
     if (!upd.valid) {
       // S not positive definite: no information from this measurement.
       ++result->gated;

@@ -1,6 +1,8 @@
 #include "rsslam/core/measurement_models.h"
 
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 namespace rsslam {
 
@@ -155,6 +157,78 @@ Prediction Predict(const SensorModel& sensor, const Landmark& l, const SE3& T_w_
   pred.valid = true;
   pred.visible = InView(sensor, pred.z, pred.depth);
   return pred;
+}
+
+}  // namespace rsslam
+
+namespace rsslam {
+
+bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& camera, const SE3& T_w_c,
+                             const Eigen::Vector2d& z, double* rho) {
+  // min |a + lambda m - (c + mu d)| over the depth lambda along the anchor ray m.
+  const Eigen::Vector3d m = RayFromAngles(landmark.x[0], landmark.x[1]);
+  const Eigen::Vector3d d =
+      T_w_c.rotation() * Eigen::Vector3d((z.x() - camera.cx) / camera.fx, (z.y() - camera.cy) / camera.fy, 1.0);
+  const Eigen::Vector3d b = T_w_c.translation() - landmark.anchor_w;
+  const double mm = m.dot(m), md = m.dot(d), dd = d.dot(d);
+  const double det = mm * dd - md * md;
+  if (!(det > 1e-12 * mm * dd)) return false;
+  const double lambda = (m.dot(b) * dd - d.dot(b) * md) / det;
+  if (!(lambda > 0) || !std::isfinite(lambda)) return false;
+  *rho = 1.0 / lambda;
+  return true;
+}
+
+EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorModel& sensor,
+                                               const SE3& T_w_c, const Eigen::Vector2d& z,
+                                               const Eigen::Matrix2d& R, double gate,
+                                               int max_iterations) {
+  EkfUpdateResult result;
+  if (landmark->kind != LandmarkKind::kInverseDepth || sensor.kind != SensorKind::kMono)
+    throw std::invalid_argument("UpdateInverseDepthAtSecondView: needs an inverse-depth landmark and a monocular sensor");
+  if (max_iterations < 1) throw std::invalid_argument("UpdateInverseDepthAtSecondView: max_iterations must be at least 1");
+  const Eigen::Vector3d x0 = landmark->x;
+  const Eigen::Matrix3d& P0 = landmark->P;
+  // Start: the triangulated depth (the prior's when there is none).
+  Eigen::Vector3d x = x0;
+  TriangulateInverseDepth(*landmark, sensor.camera, T_w_c, z, &x[2]);
+  // Iterated EKF: x_{i+1} = x0 + K_i (z - h(x_i) - H_i (x0 - x_i)).
+  Landmark at = *landmark;
+  Eigen::Matrix<double, 2, 3> H = Eigen::Matrix<double, 2, 3>::Zero();
+  Eigen::Vector2d nu = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+  Eigen::Matrix<double, 3, 2> K = Eigen::Matrix<double, 3, 2>::Zero();
+  for (int it = 0; it < max_iterations; ++it) {
+    at.x = x;
+    const Prediction pred = Predict(sensor, at, T_w_c);
+    if (!pred.valid) return result;
+    H = pred.H_landmark.topRows<2>();
+    S = H * P0 * H.transpose() + R;
+    const double det_S = S.determinant();
+    if (!(det_S > 0) || !(S(0, 0) > 0) || !std::isfinite(det_S)) return result;
+    K = P0 * H.transpose() * S.inverse();
+    nu = z - pred.z.head<2>() - H * (x0 - x);
+    const Eigen::Vector3d next = x0 + K * nu;
+    if (!next.allFinite()) return result;
+    const bool converged = (next - x).cwiseAbs().maxCoeff() <= 1e-9 * (1.0 + x.cwiseAbs().maxCoeff());
+    x = next;
+    if (converged) break;
+  }
+  // The statistics of the iterated update (Bell and Cathey eq. 12): the
+  // innovation at the last linearisation point, in 2 dof like any update.
+  result.valid = true;
+  result.innovation.head<2>() = nu;
+  result.S.topLeftCorner<2, 2>() = S;
+  result.log_det_2pi_S = std::log((2 * M_PI) * (2 * M_PI) * S.determinant());
+  result.mahalanobis2 = x[2] > 0 ? nu.dot(S.inverse() * nu) : std::numeric_limits<double>::infinity();
+  if (!(result.mahalanobis2 <= gate)) return result;
+  // Joseph form at the last linearisation point.
+  const Eigen::Matrix3d I_KH = Eigen::Matrix3d::Identity() - K * H;
+  Eigen::Matrix3d P = I_KH * P0 * I_KH.transpose() + K * R * K.transpose();
+  landmark->x = x;
+  landmark->P = 0.5 * (P + P.transpose());
+  result.updated = true;
+  return result;
 }
 
 }  // namespace rsslam

@@ -246,7 +246,11 @@ Estimate RunOpenGv(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eig
 // best 3 of its 8 kept hypotheses refined after a screening (the setting for
 // one pose, RansacOptions::refine_top); and the proposals' mixture with the
 // second RANSAC, every hypothesis refined.
-enum class Ours { kSingle, kScreened, kSecondRansac };
+// kScreenedNister: kScreened with Nister's solver instead of Stewenius'. The
+// solver is most of the engine's time (68% of its instructions on KITTI,
+// callgrind), but OpenGV's Nister is no faster here (4.61 against 4.54 ms a
+// pair, session 16).
+enum class Ours { kSingle, kScreened, kScreenedNister, kSecondRansac };
 
 Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
                  double focal, Ours mode) {
@@ -256,7 +260,8 @@ Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen
   options.ransac.confidence = 0.999;
   options.ransac.second_ransac = mode == Ours::kSecondRansac;
   if (mode == Ours::kSingle) options.ransac.max_hypotheses = 1;
-  if (mode == Ours::kScreened) options.ransac.refine_top = 3;
+  if (mode == Ours::kScreened || mode == Ours::kScreenedNister) options.ransac.refine_top = 3;
+  if (mode == Ours::kScreenedNister) options.solver = FivePointSolver::kNister;
   options.ransac.seed = 7;
   const auto t0 = Clock::now();
   const auto result = EstimateRelativePose(f1, f2, focal, options);
@@ -326,7 +331,8 @@ std::vector<std::string> RunBench(bool quick) {
                                  {"scannet", Features::kOrb, scannet},
                                  {"scannet", Features::kSift, scannet}};
   const char* methods[] = {"opencv_findEssentialMat", "opengv_stewenius_ransac", "rsslam_5pt",
-                           "rsslam_5pt_screened_top3", "rsslam_5pt_second_ransac"};
+                           "rsslam_5pt_screened_top3", "rsslam_5pt_screened_nister",
+                           "rsslam_5pt_second_ransac"};
   constexpr int kMethods = sizeof(methods) / sizeof(methods[0]);
   std::vector<std::string> rows;
   std::cout << std::left << std::setw(9) << "dataset" << std::setw(6) << "feat" << std::setw(27)
@@ -346,7 +352,8 @@ std::vector<std::string> RunBench(bool quick) {
       stats[1].Add(RunOpenGv(f1, f2, focal), p.T_1_2);
       stats[2].Add(RunOurs(f1, f2, focal, Ours::kSingle), p.T_1_2);
       stats[3].Add(RunOurs(f1, f2, focal, Ours::kScreened), p.T_1_2);
-      stats[4].Add(RunOurs(f1, f2, focal, Ours::kSecondRansac), p.T_1_2);
+      stats[4].Add(RunOurs(f1, f2, focal, Ours::kScreenedNister), p.T_1_2);
+      stats[5].Add(RunOurs(f1, f2, focal, Ours::kSecondRansac), p.T_1_2);
     }
     const std::string feat = set.features == Features::kOrb ? "orb" : "sift";
     for (int k = 0; k < kMethods; ++k) {

@@ -27,6 +27,8 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
   b.Field("inverse_depth_sigma", &o->inverse_depth_sigma, "1/m");
   b.Field("linearity_threshold", &o->linearity_threshold,
           "inverse depth to XYZ below this linearity index (Civera et al.)");
+  b.Field("iterated_first_update", &o->iterated_first_update,
+          "mono: a landmark's second view sets its depth by an iterated EKF from the two rays");
   b.Field("far_points_inverse_depth", &o->far_points_inverse_depth,
           "stereo / RGB-D points at or above linearity_threshold start in inverse depth");
   b.Field("motion_sigma_translation", &o->motion_sigma_translation, "m/s, importance prior");
@@ -106,9 +108,12 @@ void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
 
 void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o) {
   b.Field("iterations", &o->iterations, "Gauss-Newton iterations");
+  b.Field("gate_chi2_1dof", &o->gate_chi2_1dof, "the same, epipolar terms (epipolar_first_sightings)");
   b.Field("gate_chi2_2dof", &o->gate_chi2_2dof, "measurements beyond this squared distance are left out, mono");
   b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "the same, stereo / RGB-D");
   b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
+  b.Field("epipolar_first_sightings", &o->epipolar_first_sightings,
+          "mono landmarks seen once count by their distance to the epipolar line (1 dof)");
   b.CheckValid(o);
 }
 

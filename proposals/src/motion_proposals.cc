@@ -137,7 +137,8 @@ PoseSample ConstantVelocityProposal::Sample(const ParticleView& view, CounterRng
 // ---------------------------------------------------------------------------
 
 bool PoseUpdateOptions::IsValid(std::string* error) const {
-  if (iterations < 1 || min_measurements < 1 || !(gate_chi2_2dof > 0) || !(gate_chi2_3dof > 0)) {
+  if (iterations < 1 || min_measurements < 1 || !(gate_chi2_1dof > 0) || !(gate_chi2_2dof > 0) ||
+      !(gate_chi2_3dof > 0)) {
     if (error) *error = "pose update: iterations and min_measurements must be >= 1, gates positive";
     return false;
   }
@@ -197,7 +198,69 @@ namespace {
 struct PoseMeasurement {
   const Landmark* landmark;
   Eigen::Vector3d z;
+  bool epipolar = false;  // PoseUpdateOptions::epipolar_first_sightings
 };
+
+// One measurement's terms at a pose: residual r, pose Jacobian H and
+// covariance Q = H_l P H_l^T + R.
+// An epipolar measurement (mono, D = 2) is predicted at the depth
+// triangulated from its anchor ray and z at this pose, so that the pose
+// Jacobian has the sensitivity of the point z shows (at the prior's depth
+// it is a fraction of it for a near point, and Gauss-Newton overshoots).
+// It is written in the basis (n, u) of the image, n normal to dz/drho and u
+// along it, with its u row emptied: r_u = 0, H_u = 0, Q = diag(n^T Q0 n, 1),
+// Q0 with P's depth left out. The u row then adds nothing to the update, the
+// distance or the log det, and the n row is the 1-dof distance to the
+// epipolar line.
+template <int D>
+struct PoseTerms {
+  bool valid = false;
+  Eigen::Matrix<double, D, 1> r;
+  Eigen::Matrix<double, D, 6> H;
+  Eigen::Matrix<double, D, D> Q;
+  int dof = D;
+};
+
+template <int D>
+PoseTerms<D> TermsAt(const SensorModel& sensor, double pixel_sigma, const PoseMeasurement& m,
+                     const SE3& T, bool want_pose_jacobian) {
+  PoseTerms<D> t;
+  Landmark at_z;
+  const Landmark* l = m.landmark;
+  if (D == 2 && m.epipolar) {
+    at_z = *l;
+    TriangulateInverseDepth(*l, sensor.camera, T, m.z.head<2>(), &at_z.x[2]);
+    l = &at_z;
+  }
+  const Prediction pred = Predict(sensor, *l, T, want_pose_jacobian);
+  if (!pred.valid) return t;
+  t.valid = true;
+  const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
+  t.r = (m.z - pred.z).head<D>();
+  if (want_pose_jacobian) t.H = pred.H_pose.topRows<D>();
+  const Eigen::Matrix<double, D, D> R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
+  if constexpr (D == 2) {
+    if (m.epipolar) {
+      Eigen::Matrix3d P = l->P;
+      P.row(2).setZero();
+      P.col(2).setZero();
+      const Eigen::Matrix2d Q0 = Hl * P * Hl.transpose() + R;
+      const Eigen::Vector2d h_rho = Hl.col(2);
+      const Eigen::Vector2d n = h_rho.norm() > 0 ? Eigen::Vector2d(-h_rho.y(), h_rho.x()).normalized()
+                                                 : Eigen::Vector2d::UnitX();
+      t.r = Eigen::Vector2d(n.dot(t.r), 0.0);
+      if (want_pose_jacobian) {
+        t.H.row(0) = n.transpose() * t.H;
+        t.H.row(1).setZero();
+      }
+      t.Q << n.dot(Q0 * n), 0, 0, 1;
+      t.dof = 1;
+      return t;
+    }
+  }
+  t.Q = Hl * l->P * Hl.transpose() + R;
+  return t;
+}
 
 // One Gauss-Newton pass of the FastSLAM 2.0 pose update (eq. 11-13) at T_k,
 // with D-dimensional measurements in fixed-size matrices: adds
@@ -206,22 +269,19 @@ struct PoseMeasurement {
 template <int D>
 int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
                  const std::vector<PoseMeasurement>& measurements, const SE3& T_k,
-                 const Matrix6d& Sigma, double gate, Matrix6d* A, Vector6d* b) {
+                 const Matrix6d& Sigma, double gate, double gate_1dof, Matrix6d* A, Vector6d* b) {
   using MatD = Eigen::Matrix<double, D, D>;
-  using VecD = Eigen::Matrix<double, D, 1>;
   int used = 0;
   for (const PoseMeasurement& m : measurements) {
-    const Prediction pred = Predict(sensor, *m.landmark, T_k, /*want_pose_jacobian=*/true);
-    if (!pred.valid) continue;
-    const Eigen::Matrix<double, D, 6> H = pred.H_pose.topRows<D>();
-    const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
-    const VecD r = (m.z - pred.z).head<D>();
-    const MatD R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
-    const MatD Q = Hl * m.landmark->P * Hl.transpose() + R;
+    const PoseTerms<D> t = TermsAt<D>(sensor, pixel_sigma, m, T_k, /*want_pose_jacobian=*/true);
+    if (!t.valid) continue;
+    const Eigen::Matrix<double, D, 6>& H = t.H;
+    const MatD& Q = t.Q;
+    const Eigen::Matrix<double, D, 1>& r = t.r;
     const MatD S = Q + H * Sigma * H.transpose();
     double m2;
     if (!CholeskyMahalanobis<D>(S, r, &m2)) continue;
-    if (!(m2 <= gate)) continue;  // outlier against the current pose belief
+    if (!(m2 <= (t.dof == 1 ? gate_1dof : gate))) continue;  // outlier against the current pose belief
     MatD Q_inv;
     double log_det;
     if (!CholeskyInverse<D>(Q, &Q_inv, &log_det)) continue;
@@ -239,22 +299,21 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
 // at T (no prediction) costs the cap alone.
 template <int D>
 double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
-                           const std::vector<PoseMeasurement>& measurements, const SE3& T, double gate) {
+                           const std::vector<PoseMeasurement>& measurements, const SE3& T, double gate,
+                           double gate_1dof) {
   using MatD = Eigen::Matrix<double, D, D>;
   double sum = 0;
   for (const PoseMeasurement& m : measurements) {
-    const Prediction pred = Predict(sensor, *m.landmark, T);
-    if (!pred.valid) {
-      sum -= 0.5 * gate;
+    const PoseTerms<D> t = TermsAt<D>(sensor, pixel_sigma, m, T, /*want_pose_jacobian=*/false);
+    const double cap = D == 2 && m.epipolar ? gate_1dof : gate;
+    if (!t.valid) {
+      sum -= 0.5 * cap;
       continue;
     }
-    const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
-    const MatD Q = Hl * m.landmark->P * Hl.transpose() + sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
-    const Eigen::Matrix<double, D, 1> r = (m.z - pred.z).head<D>();
     MatD Q_inv;
     double log_det;
-    if (!CholeskyInverse<D>(Q, &Q_inv, &log_det)) continue;
-    sum -= 0.5 * (std::min(r.dot(Q_inv * r), gate) + log_det + D * std::log(2 * M_PI));
+    if (!CholeskyInverse<D>(t.Q, &Q_inv, &log_det)) continue;
+    sum -= 0.5 * (std::min(t.r.dot(Q_inv * t.r), cap) + log_det + t.dof * std::log(2 * M_PI));
   }
   return sum;
 }
@@ -270,7 +329,8 @@ double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
 template <int D>
 size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& particle,
                               const SensorModel& sensor, double pixel_sigma,
-                              const std::vector<PoseMeasurement>& measurements, double gate) {
+                              const std::vector<PoseMeasurement>& measurements, double gate,
+                              double gate_1dof) {
   if (q.size() == 1) return 0;
   std::vector<size_t> order(q.size());
   for (size_t j = 0; j < q.size(); ++j) order[j] = j;
@@ -298,7 +358,8 @@ size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& parti
   double best_score = -std::numeric_limits<double>::infinity();
   for (size_t g = 0; g < firsts.size(); ++g) {
     const double score = std::log(mass[g]) +
-                         RobustLogLikelihood<D>(sensor, pixel_sigma, measurements, q.mean(firsts[g]), gate);
+                         RobustLogLikelihood<D>(sensor, pixel_sigma, measurements, q.mean(firsts[g]), gate,
+                                                gate_1dof);
     if (score > best_score) {
       best = firsts[g];
       best_score = score;
@@ -327,11 +388,16 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
     const Landmark* l = landmarks.Find(LandmarkIdOf(context, k));
     if (!l) continue;
     PoseMeasurement m{l, Eigen::Vector3d::Zero()};
+    m.epipolar = options.epipolar_first_sightings && sensor.kind == SensorKind::kMono &&
+                 l->kind == LandmarkKind::kInverseDepth && l->num_observed <= 1;
     if (sensor.MeasurementOf(frame.features[k], &m.z)) measurements.push_back(m);
   }
   // Gauss-Newton on one component r, in its tangent: T = T_r Exp(delta).
-  const size_t r = dim == 2 ? LinearisationComponent<2>(prior, particle, sensor, frame.pixel_sigma, measurements, gate)
-                            : LinearisationComponent<3>(prior, particle, sensor, frame.pixel_sigma, measurements, gate);
+  const double gate_1dof = options.gate_chi2_1dof;
+  const size_t r = dim == 2 ? LinearisationComponent<2>(prior, particle, sensor, frame.pixel_sigma, measurements,
+                                                        gate, gate_1dof)
+                            : LinearisationComponent<3>(prior, particle, sensor, frame.pixel_sigma, measurements,
+                                                        gate, gate_1dof);
   const SE3& T_r = prior.mean(r);
   const Matrix6d prior_info = prior.covariance(r).inverse();
   Vector6d delta = Vector6d::Zero();
@@ -346,8 +412,8 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
     A_m.setZero();
     b_m.setZero();
     const double s = frame.pixel_sigma;
-    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, &A_m, &b_m)
-                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, &A_m, &b_m);
+    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m)
+                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m);
     if (used < options.min_measurements) break;
     delta_lin = delta;
     Eigen::LDLT<Matrix6d> A_ldlt(prior_info + A_m);

@@ -79,6 +79,12 @@ struct FastSlamOptions {
   double inverse_depth_rho0 = 0.1;
   double inverse_depth_sigma = 0.5;
   double linearity_threshold = 0.1;
+  // A monocular landmark's first update (its second view) is an iterated
+  // EKF started at the depth triangulated from its two rays
+  // (measurement_models.h UpdateInverseDepthAtSecondView); false: one EKF
+  // step linearised at the prior depth. rs_mono_5pt, KITTI 06, ATE Sim3,
+  // median of 5 seeds: 0.24 m against 0.86 m.
+  bool iterated_first_update = true;
   // Stereo and RGB-D points whose first measurement has a linearity index of
   // at least linearity_threshold start in inverse depth instead of XYZ (far
   // points: Paz, Pinies, Tardos, Neira, T-RO 2008). Off by default: on the

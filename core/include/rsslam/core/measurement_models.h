@@ -69,4 +69,30 @@ Prediction Predict(const SensorModel& sensor, const Landmark& landmark, const SE
 // in view but not observed).
 bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c);
 
+// The inverse depth along an inverse-depth landmark's anchor ray at which it
+// passes closest to the ray of pixel z seen from T_w_c (midpoint
+// triangulation). False, *rho unchanged, when the rays are parallel or meet
+// behind the anchor.
+bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& camera, const SE3& T_w_c,
+                             const Eigen::Vector2d& z, double* rho);
+
+// The first update of a monocular inverse-depth landmark, at its second view
+// from T_w_c: an iterated EKF (Gauss-Newton on the MAP of the state given its
+// prior and z; Bell and Cathey, "The iterated Kalman filter update as a
+// Gauss-Newton method", IEEE T-AC 1993) started at the depth triangulated
+// from the anchor ray and the ray of z. Why: one EKF step linearised at the
+// prior depth (rho0, far) cannot reach a near point. On KITTI 06 the points
+// of a parked car started 8 or more sigmas from the prior and were gated,
+// and more of them passed in the particles with a shorter step, so the
+// monocular scale shrank.
+// The statistics are those of the last linearisation (2 dof, the prior in
+// them as in any update); the landmark is updated when the distance is
+// within `gate` and the depth found is positive (a z only a point behind the
+// anchor explains counts as an infinite distance). `valid` is false when the
+// prediction or S fails (behind the camera, singular).
+EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorModel& sensor,
+                                               const SE3& T_w_c, const Eigen::Vector2d& z,
+                                               const Eigen::Matrix2d& R, double gate,
+                                               int max_iterations = 10);
+
 }  // namespace rsslam

@@ -113,13 +113,29 @@ struct PoseUpdateOptions {
   int iterations = 3;  // Gauss-Newton iterations of prior + reprojection terms
   // A measurement whose squared Mahalanobis distance against Q + H Sigma H^T
   // exceeds the chi-square 99.9% quantile is left out (outliers, mismatches).
+  double gate_chi2_1dof = 10.83;  // epipolar terms (below)
   double gate_chi2_2dof = 13.82;
   double gate_chi2_3dof = 16.27;
   int min_measurements = 3;  // fewer: sample the prior
+  // A monocular landmark seen once (inverse depth, its depth still the
+  // prior's) enters as its pixel's distance to the epipolar line, 1 dof:
+  // residual and pose Jacobian along the normal to dz/drho, predicted at the
+  // depth triangulated at the pose, its variance without the depth's.
+  // Linearised at the prior depth, its full 2-dof term pulls the pose
+  // towards that depth: on KITTI 06, where a parked car passes close,
+  // towards shorter steps. rs_mono_5pt with map_update, ATE Sim3, 5 seeds,
+  // off -> on: 06 0.528 -> 0.184 m, but 01 0.293 -> 0.549 m (the prior depth
+  // also holds the highway's scale).
+  bool epipolar_first_sightings = true;
   bool IsValid(std::string* error) const;
 };
 
 struct FastSlam2Options : PoseUpdateOptions {
+  // Off here: the constant-velocity prior has no step length of its own, and
+  // the first sightings' prior depth holds much of its monocular scale.
+  // KITTI mono, ATE Sim3, 5 seeds: 01 0.62 m off against 1.28 on; 06 fails
+  // either way (9.4 / 3.1).
+  FastSlam2Options() { epipolar_first_sightings = false; }
   ConstantVelocityOptions prior;
   bool IsValid(std::string* error) const;
 };
