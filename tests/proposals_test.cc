@@ -718,6 +718,7 @@ TEST(UpdatePoseWithLandmarks, MonocularFirstSightingsDoNotMeasureTheStepLength) 
       (truth.rotation().transpose() * (truth.translation() - scene.truth[k - 1].T_w_c.translation())).normalized();
   auto variance_along = [&](const Matrix6d& S) { return d.dot(S.topLeftCorner<3, 3>() * d); };
   PoseUpdateOptions on, off;
+  on.epipolar_first_sightings = true;
   off.epipolar_first_sightings = false;
   int used_on = 0, used_off = 0;
   const SE3GaussianMixture q_on = UpdatePoseWithLandmarks(p, prior, c, on, &used_on);

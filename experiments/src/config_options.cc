@@ -113,7 +113,7 @@ void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o) {
   b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "the same, stereo / RGB-D");
   b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
   b.Field("epipolar_first_sightings", &o->epipolar_first_sightings,
-          "mono landmarks seen once count by their distance to the epipolar line (1 dof)");
+          "mono landmarks seen once count by their distance to the epipolar line (1 dof); off by default");
   b.CheckValid(o);
 }
 

@@ -123,19 +123,16 @@ struct PoseUpdateOptions {
   // depth triangulated at the pose, its variance without the depth's.
   // Linearised at the prior depth, its full 2-dof term pulls the pose
   // towards that depth: on KITTI 06, where a parked car passes close,
-  // towards shorter steps. rs_mono_5pt with map_update, ATE Sim3, 5 seeds,
-  // off -> on: 06 0.528 -> 0.184 m, but 01 0.293 -> 0.549 m (the prior depth
-  // also holds the highway's scale).
-  bool epipolar_first_sightings = true;
+  // towards shorter steps. Off by default: rs_mono_5pt with map_update, ATE
+  // Sim3, 5 seeds, off -> on: KITTI 06 0.528 -> 0.184 m, but 01 0.293 ->
+  // 0.549 m and the demo street 0.70 -> 1.15 m (the prior depth also holds
+  // their scale); fastslam2 01 0.62 -> 1.28 m, 06 fails either way (9.4 /
+  // 3.1).
+  bool epipolar_first_sightings = false;
   bool IsValid(std::string* error) const;
 };
 
 struct FastSlam2Options : PoseUpdateOptions {
-  // Off here: the constant-velocity prior has no step length of its own, and
-  // the first sightings' prior depth holds much of its monocular scale.
-  // KITTI mono, ATE Sim3, 5 seeds: 01 0.62 m off against 1.28 on; 06 fails
-  // either way (9.4 / 3.1).
-  FastSlam2Options() { epipolar_first_sightings = false; }
   ConstantVelocityOptions prior;
   bool IsValid(std::string* error) const;
 };
