@@ -327,9 +327,8 @@ TEST(SecondView, APixelOnlyAPointBehindTheAnchorExplainsIsNotUsed) {
   const EkfUpdateResult r = UpdateInverseDepthAtSecondView(&l, v.sensor, v.T2, v.Pixel(v.T2, -1.0 * m),
                                                           Eigen::Matrix2d::Identity(), 13.82);
   EXPECT_FALSE(r.updated);
-  if (r.valid) {
-    EXPECT_GT(r.mahalanobis2, 1e3);
-  }
+  ASSERT_TRUE(r.valid);  // the particle pays the gate
+  EXPECT_GT(r.mahalanobis2, 1e3);
   EXPECT_EQ(l.x, before.x);
   Landmark xyz;
   EXPECT_THROW(UpdateInverseDepthAtSecondView(&xyz, v.sensor, v.T2, Eigen::Vector2d::Zero(),

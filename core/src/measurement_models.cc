@@ -174,7 +174,8 @@ bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& came
   const double det = mm * dd - md * md;
   if (!(det > 1e-12 * mm * dd)) return false;
   const double lambda = (m.dot(b) * dd - d.dot(b) * md) / det;
-  if (!(lambda > 0) || !std::isfinite(lambda)) return false;
+  const double mu = (m.dot(b) * md - d.dot(b) * mm) / det;  // in front of the second camera too
+  if (!(lambda > 0) || !(mu > 0) || !std::isfinite(lambda)) return false;
   *rho = 1.0 / lambda;
   return true;
 }
@@ -198,18 +199,34 @@ EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorM
   Eigen::Vector2d nu = Eigen::Vector2d::Zero();
   Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
   Eigen::Matrix<double, 3, 2> K = Eigen::Matrix<double, 3, 2>::Zero();
+  // An iterate that fails (behind the camera, singular S) after a first
+  // good one ends the iteration as an infinite distance, so that the
+  // particle pays the gate as for any outlier; failing at the start, there
+  // are no statistics (valid false).
+  bool diverged = false;
   for (int it = 0; it < max_iterations; ++it) {
     at.x = x;
     const Prediction pred = Predict(sensor, at, T_w_c);
-    if (!pred.valid) return result;
-    H = pred.H_landmark.topRows<2>();
-    S = H * P0 * H.transpose() + R;
-    const double det_S = S.determinant();
-    if (!(det_S > 0) || !(S(0, 0) > 0) || !std::isfinite(det_S)) return result;
+    const Eigen::Matrix<double, 2, 3> H_it = pred.H_landmark.topRows<2>();
+    const Eigen::Matrix2d S_it = H_it * P0 * H_it.transpose() + R;
+    const double det_S = S_it.determinant();
+    if (!pred.valid || !(det_S > 0) || !(S_it(0, 0) > 0) || !std::isfinite(det_S)) {
+      if (it == 0) return result;
+      diverged = true;
+      break;
+    }
+    H = H_it;
+    S = S_it;
     K = P0 * H.transpose() * S.inverse();
     nu = z - pred.z.head<2>() - H * (x0 - x);
     const Eigen::Vector3d next = x0 + K * nu;
-    if (!next.allFinite()) return result;
+    if (!next.allFinite()) {
+      if (it == 0) return result;
+      diverged = true;
+      break;
+    }
+    // Without convergence within max_iterations, the covariance below is
+    // that of the last linearisation (one step before x).
     const bool converged = (next - x).cwiseAbs().maxCoeff() <= 1e-9 * (1.0 + x.cwiseAbs().maxCoeff());
     x = next;
     if (converged) break;
@@ -220,7 +237,7 @@ EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorM
   result.innovation.head<2>() = nu;
   result.S.topLeftCorner<2, 2>() = S;
   result.log_det_2pi_S = std::log((2 * M_PI) * (2 * M_PI) * S.determinant());
-  result.mahalanobis2 = x[2] > 0 ? nu.dot(S.inverse() * nu) : std::numeric_limits<double>::infinity();
+  result.mahalanobis2 = x[2] > 0 && !diverged ? nu.dot(S.inverse() * nu) : std::numeric_limits<double>::infinity();
   if (!(result.mahalanobis2 <= gate)) return result;
   // Joseph form at the last linearisation point.
   const Eigen::Matrix3d I_KH = Eigen::Matrix3d::Identity() - K * H;

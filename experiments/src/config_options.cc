@@ -108,9 +108,9 @@ void BindConstantVelocityOptions(Binder& b, ConstantVelocityOptions* o) {
 
 void BindPoseUpdateOptions(Binder& b, PoseUpdateOptions* o) {
   b.Field("iterations", &o->iterations, "Gauss-Newton iterations");
-  b.Field("gate_chi2_1dof", &o->gate_chi2_1dof, "the same, epipolar terms (epipolar_first_sightings)");
   b.Field("gate_chi2_2dof", &o->gate_chi2_2dof, "measurements beyond this squared distance are left out, mono");
   b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "the same, stereo / RGB-D");
+  b.Field("gate_chi2_1dof", &o->gate_chi2_1dof, "the same, epipolar terms (epipolar_first_sightings)");
   b.Field("min_measurements", &o->min_measurements, "fewer: sample the prior");
   b.Field("epipolar_first_sightings", &o->epipolar_first_sightings,
           "mono landmarks seen once count by their distance to the epipolar line (1 dof); off by default");

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -225,12 +226,12 @@ template <int D>
 PoseTerms<D> TermsAt(const SensorModel& sensor, double pixel_sigma, const PoseMeasurement& m,
                      const SE3& T, bool want_pose_jacobian) {
   PoseTerms<D> t;
-  Landmark at_z;
+  std::optional<Landmark> at_z;  // only for an epipolar term
   const Landmark* l = m.landmark;
   if (D == 2 && m.epipolar) {
     at_z = *l;
-    TriangulateInverseDepth(*l, sensor.camera, T, m.z.head<2>(), &at_z.x[2]);
-    l = &at_z;
+    TriangulateInverseDepth(*l, sensor.camera, T, m.z.head<2>(), &at_z->x[2]);
+    l = &*at_z;
   }
   const Prediction pred = Predict(sensor, *l, T, want_pose_jacobian);
   if (!pred.valid) return t;

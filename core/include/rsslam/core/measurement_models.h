@@ -72,7 +72,7 @@ bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const
 // The inverse depth along an inverse-depth landmark's anchor ray at which it
 // passes closest to the ray of pixel z seen from T_w_c (midpoint
 // triangulation). False, *rho unchanged, when the rays are parallel or meet
-// behind the anchor.
+// behind either camera.
 bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& camera, const SE3& T_w_c,
                              const Eigen::Vector2d& z, double* rho);
 
@@ -88,8 +88,9 @@ bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& came
 // The statistics are those of the last linearisation (2 dof, the prior in
 // them as in any update); the landmark is updated when the distance is
 // within `gate` and the depth found is positive (a z only a point behind the
-// anchor explains counts as an infinite distance). `valid` is false when the
-// prediction or S fails (behind the camera, singular).
+// anchor explains, or an iterate behind the camera, counts as an infinite
+// distance). `valid` is false when the prediction or S fails at the start
+// (behind the camera, singular).
 EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorModel& sensor,
                                                const SE3& T_w_c, const Eigen::Vector2d& z,
                                                const Eigen::Matrix2d& R, double gate,

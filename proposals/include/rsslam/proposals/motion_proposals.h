@@ -124,7 +124,7 @@ struct PoseUpdateOptions {
   // Linearised at the prior depth, its full 2-dof term pulls the pose
   // towards that depth: on KITTI 06, where a parked car passes close,
   // towards shorter steps. Off by default: rs_mono_5pt with map_update, ATE
-  // Sim3, 5 seeds, off -> on: KITTI 06 0.528 -> 0.184 m, but 01 0.293 ->
+  // Sim3, 5 seeds, off -> on (session 16): KITTI 06 0.528 -> 0.184 m, but 01 0.293 ->
   // 0.549 m and the demo street 0.70 -> 1.15 m (the prior depth also holds
   // their scale); fastslam2 01 0.62 -> 1.28 m, 06 fails either way (9.4 /
   // 3.1).
