@@ -43,9 +43,8 @@ class PolynomialEstimator {
     for (int k = S - 1; k >= 0; --k) v = v * x_[i] + a[k];
     return (v - y_[i]) * (v - y_[i]);
   }
-  void SquaredErrors(const Model& a, double, std::vector<double>* e) const {
-    e->resize(x_.size());
-    for (int i = 0; i < NumData(); ++i) (*e)[i] = SquaredError(a, i);
+  void SquaredErrors(const Model& a, double, int begin, int end, double* e) const {
+    for (int i = begin; i < end; ++i) e[i - begin] = SquaredError(a, i);
   }
   bool Refine(const std::vector<int>& inliers, double, int, Model* a, Eigen::MatrixXd*) const {
     Eigen::MatrixXd A(inliers.size(), S);
@@ -107,7 +106,8 @@ TEST(HypothesisEngine, DefaultOptionsAreValid) {
 TEST(HypothesisEngine, NamesRoundTripAndUnknownNamesListTheKnownOnes) {
   for (auto w : {MixtureWeighting::kInlierCount, MixtureWeighting::kScoreSoftmax})
     EXPECT_EQ(MixtureWeightingFromString(ToString(w)), w);
-  for (auto s : {FivePointSolver::kStewenius, FivePointSolver::kNister})
+  for (auto s : {FivePointSolver::kStewenius, FivePointSolver::kNister,
+                 FivePointSolver::kNisterSturm})
     EXPECT_EQ(FivePointSolverFromString(ToString(s)), s);
   try {
     MixtureWeightingFromString("votes");
@@ -155,11 +155,46 @@ TEST(HypothesisEngine, FivePointNeedsAbout145IterationsAtHalfOutliers) {
   EXPECT_EQ(good, trials);
 }
 
+// The RANSAC loop stops scoring a model once its partial MSAC cost reaches the
+// worst kept score; that is exact only if the bounded score is the full one
+// below the bound and +inf at or above it, for every chunk boundary.
+TEST(HypothesisEngine, BoundedScoreIsTheFullScoreOrInfinity) {
+  const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.4, 0.5, 3);
+  const FivePointEstimator est(&pair.f_1, &pair.f_2, 500.0);
+  RansacOptions options;
+  options.threshold_px = 2.0;
+  const Ransac<FivePointEstimator> ransac(&est, options);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  int bounded = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    RelativePose m;
+    m.R_1_2 = pair.T_1_2.rotation() * ExpSO3(0.01 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+    m.t_1_2 = (pair.T_1_2.translation().normalized() +
+               0.1 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng)))
+                  .normalized();
+    std::vector<int> all, some;
+    const double full = ransac.Score(m, &all);
+    for (double bound : {0.0, 0.3 * full, full, std::nextafter(full, 1e300), 2 * full}) {
+      const double s = ransac.Score(m, &some, bound);
+      if (full >= bound) {
+        EXPECT_EQ(s, std::numeric_limits<double>::infinity()) << trial << " " << bound;
+        ++bounded;
+      } else {
+        EXPECT_EQ(s, full);  // the same bits
+        EXPECT_EQ(some, all);
+      }
+    }
+  }
+  EXPECT_EQ(bounded, 3 * 200);
+}
+
 TEST(HypothesisEngine, FivePointRecoversTheMotionThroughOutliers) {
   const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.4, 0.5, 3);
   RelativePoseEngineOptions options;
   options.ransac.threshold_px = 2.0;
-  for (auto solver : {FivePointSolver::kStewenius, FivePointSolver::kNister}) {
+  for (auto solver : {FivePointSolver::kStewenius, FivePointSolver::kNister,
+                      FivePointSolver::kNisterSturm}) {
     options.solver = solver;
     const auto result = EstimateRelativePose(pair.f_1, pair.f_2, 500.0, options);
     ASSERT_TRUE(result.report.success) << ToString(solver);

@@ -56,10 +56,10 @@ class DltResectionEstimator {
     Model P;
     if (Solve(sample, &P)) models->push_back(P);
   }
-  void SquaredErrors(const Model& P, double, std::vector<double>* e) const {
-    for (int i = 0; i < NumData(); ++i) {
+  void SquaredErrors(const Model& P, double, int begin, int end, double* e) const {
+    for (int i = begin; i < end; ++i) {
       const Eigen::Vector3d x = P * X_[i].homogeneous();
-      (*e)[i] = x.z() > 0 ? (x.hnormalized() - uv_[i]).squaredNorm() : 1e12;
+      e[i - begin] = x.z() > 0 ? (x.hnormalized() - uv_[i]).squaredNorm() : 1e12;
     }
   }
   bool Refine(const std::vector<int>& inliers, double, int, Model* P, Eigen::MatrixXd*) const {

@@ -246,22 +246,24 @@ Estimate RunOpenGv(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eig
 // best 3 of its 8 kept hypotheses refined after a screening (the setting for
 // one pose, RansacOptions::refine_top); and the proposals' mixture with the
 // second RANSAC, every hypothesis refined.
-// kScreenedNister: kScreened with Nister's solver instead of Stewenius'. The
-// solver is most of the engine's time (68% of its instructions on KITTI,
-// callgrind), but OpenGV's Nister is no faster here (4.61 against 4.54 ms a
-// pair, session 16).
-enum class Ours { kSingle, kScreened, kScreenedNister, kSecondRansac };
+// All with the default solver (nister_sturm, five_point_solver.h); the
+// screened setting also with OpenGV's two. On KITTI the adaptive loop stops
+// after about 20 iterations, so the solver is a small share of a pair (ours
+// 10 us a call against OpenGV Stewenius' 24): most of the time is the
+// scoring and the refinements.
+enum class Ours { kSingle, kScreened, kSecondRansac };
 
 Estimate RunOurs(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
-                 double focal, Ours mode) {
+                 double focal, Ours mode,
+                 FivePointSolver solver = RelativePoseEngineOptions().solver) {
   Estimate e;
   RelativePoseEngineOptions options;
   options.ransac.threshold_px = 1.0;
   options.ransac.confidence = 0.999;
   options.ransac.second_ransac = mode == Ours::kSecondRansac;
   if (mode == Ours::kSingle) options.ransac.max_hypotheses = 1;
-  if (mode == Ours::kScreened || mode == Ours::kScreenedNister) options.ransac.refine_top = 3;
-  if (mode == Ours::kScreenedNister) options.solver = FivePointSolver::kNister;
+  if (mode == Ours::kScreened) options.ransac.refine_top = 3;
+  options.solver = solver;
   options.ransac.seed = 7;
   const auto t0 = Clock::now();
   const auto result = EstimateRelativePose(f1, f2, focal, options);
@@ -331,8 +333,8 @@ std::vector<std::string> RunBench(bool quick) {
                                  {"scannet", Features::kOrb, scannet},
                                  {"scannet", Features::kSift, scannet}};
   const char* methods[] = {"opencv_findEssentialMat", "opengv_stewenius_ransac", "rsslam_5pt",
-                           "rsslam_5pt_screened_top3", "rsslam_5pt_screened_nister",
-                           "rsslam_5pt_second_ransac"};
+                           "rsslam_5pt_screened_top3", "rsslam_5pt_screened_stewenius",
+                           "rsslam_5pt_screened_nister", "rsslam_5pt_second_ransac"};
   constexpr int kMethods = sizeof(methods) / sizeof(methods[0]);
   std::vector<std::string> rows;
   std::cout << std::left << std::setw(9) << "dataset" << std::setw(6) << "feat" << std::setw(27)
@@ -352,8 +354,9 @@ std::vector<std::string> RunBench(bool quick) {
       stats[1].Add(RunOpenGv(f1, f2, focal), p.T_1_2);
       stats[2].Add(RunOurs(f1, f2, focal, Ours::kSingle), p.T_1_2);
       stats[3].Add(RunOurs(f1, f2, focal, Ours::kScreened), p.T_1_2);
-      stats[4].Add(RunOurs(f1, f2, focal, Ours::kScreenedNister), p.T_1_2);
-      stats[5].Add(RunOurs(f1, f2, focal, Ours::kSecondRansac), p.T_1_2);
+      stats[4].Add(RunOurs(f1, f2, focal, Ours::kScreened, FivePointSolver::kStewenius), p.T_1_2);
+      stats[5].Add(RunOurs(f1, f2, focal, Ours::kScreened, FivePointSolver::kNister), p.T_1_2);
+      stats[6].Add(RunOurs(f1, f2, focal, Ours::kSecondRansac), p.T_1_2);
     }
     const std::string feat = set.features == Features::kOrb ? "orb" : "sift";
     for (int k = 0; k < kMethods; ++k) {

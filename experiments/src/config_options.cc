@@ -158,7 +158,7 @@ void BindRansacOptions(Binder& b, RansacOptions* o) {
 void BindRelativePoseEngineOptions(Binder& b, RelativePoseEngineOptions* o) {
   b.Section("ransac", &o->ransac, BindRansacOptions);
   b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
-         {FivePointSolver::kStewenius, FivePointSolver::kNister});
+         {FivePointSolver::kStewenius, FivePointSolver::kNister, FivePointSolver::kNisterSturm});
   b.Field("check_cheirality", &o->check_cheirality);
   b.Field("min_parallax_deg", &o->min_parallax_deg,
           "deg; median below this and 90th percentile below min_parallax_p90_deg: rotation-only");
@@ -229,7 +229,7 @@ void BindFivePointRejectionOptions(Binder& b, FivePointRejectionOptions* o) {
   b.Field("max_iterations", &o->max_iterations);
   b.Field("local_optimization", &o->local_optimization);
   b.Enum("solver", &o->solver, ToString, FivePointSolverFromString,
-         {FivePointSolver::kStewenius, FivePointSolver::kNister});
+         {FivePointSolver::kStewenius, FivePointSolver::kNister, FivePointSolver::kNisterSturm});
   b.Field("min_parallax_deg", &o->min_parallax_deg,
           "median parallax below this (90th percentile below 1.8x): rotation-only");
   b.CheckValid(o);

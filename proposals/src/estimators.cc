@@ -12,6 +12,7 @@
 #include <opengv/relative_pose/methods.hpp>
 
 #include "rsslam/core/errors.h"
+#include "rsslam/proposals/five_point_solver.h"
 #include "rsslam/proposals/least_squares.h"
 
 namespace rsslam {
@@ -81,6 +82,7 @@ const char* ToString(FivePointSolver solver) {
   switch (solver) {
     case FivePointSolver::kStewenius: return "stewenius";
     case FivePointSolver::kNister: return "nister";
+    case FivePointSolver::kNisterSturm: return "nister_sturm";
   }
   return "?";
 }
@@ -88,7 +90,10 @@ const char* ToString(FivePointSolver solver) {
 FivePointSolver FivePointSolverFromString(const std::string& name) {
   if (name == "stewenius") return FivePointSolver::kStewenius;
   if (name == "nister") return FivePointSolver::kNister;
-  throw InputError("", 0, "unknown five-point solver '" + name + "' (known: stewenius, nister)");
+  if (name == "nister_sturm") return FivePointSolver::kNisterSturm;
+  throw InputError("", 0,
+                   "unknown five-point solver '" + name +
+                       "' (known: stewenius, nister, nister_sturm)");
 }
 
 // ---------------------------------------------------------------- 5-point
@@ -122,22 +127,32 @@ int FivePointEstimator::CountInFront(const Eigen::Matrix3d& R, const Eigen::Vect
 
 void FivePointEstimator::Estimate(const std::vector<int>& sample,
                                   std::vector<Model>* models) const {
-  opengv::bearingVectors_t b1, b2;
-  for (int i : sample) {
-    b1.push_back((*f1_)[i]);
-    b2.push_back((*f2_)[i]);
-  }
-  opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
+  assert(sample.size() == 5);
   std::vector<Eigen::Matrix3d> essentials;
-  if (solver_ == FivePointSolver::kStewenius) {
-    const opengv::complexEssentials_t complex = opengv::relative_pose::fivept_stewenius(adapter);
-    for (const auto& Ec : complex) {
-      // Complex roots are not motions; real ones come with a zero imaginary part.
-      if (Ec.imag().norm() > 1e-6 * Ec.real().norm()) continue;
-      essentials.push_back(Ec.real());
+  if (solver_ == FivePointSolver::kNisterSturm) {
+    Eigen::Vector3d b1[5], b2[5];
+    for (int k = 0; k < 5; ++k) {
+      b1[k] = (*f1_)[sample[k]];
+      b2[k] = (*f2_)[sample[k]];
     }
+    SolveFivePointNister(b1, b2, &essentials);
   } else {
-    for (const auto& E : opengv::relative_pose::fivept_nister(adapter)) essentials.push_back(E);
+    opengv::bearingVectors_t b1, b2;
+    for (int i : sample) {
+      b1.push_back((*f1_)[i]);
+      b2.push_back((*f2_)[i]);
+    }
+    opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
+    if (solver_ == FivePointSolver::kStewenius) {
+      const opengv::complexEssentials_t complex = opengv::relative_pose::fivept_stewenius(adapter);
+      for (const auto& Ec : complex) {
+        // Complex roots are not motions; real ones come with a zero imaginary part.
+        if (Ec.imag().norm() > 1e-6 * Ec.real().norm()) continue;
+        essentials.push_back(Ec.real());
+      }
+    } else {
+      for (const auto& E : opengv::relative_pose::fivept_nister(adapter)) essentials.push_back(E);
+    }
   }
   const Eigen::Matrix3d W = (Eigen::Matrix3d() << 0, -1, 0, 1, 0, 0, 0, 0, 1).finished();
   std::vector<int> all(sample.size());
@@ -191,29 +206,26 @@ double FivePointEstimator::SampsonResidual(const Eigen::Matrix3d& E, int i) cons
 }
 
 double FivePointEstimator::SquaredError(const Model& m, int i) const {
-  std::vector<double> e(NumData());
-  SquaredErrors(m, kInf, &e);
-  return e[i];
+  double e;
+  SquaredErrors(m, kInf, i, i + 1, &e);
+  return e;
 }
 
-void FivePointEstimator::SquaredErrors(const Model& m, double max_error,
-                                       std::vector<double>* errors) const {
+void FivePointEstimator::SquaredErrors(const Model& m, double max_error, int begin, int end,
+                                       double* e) const {
   const Eigen::Matrix3d E = m.Essential();
   const double f2 = focal_px_ * focal_px_;
-  const int n = NumData();
-  errors->resize(n);
-  double* e = errors->data();
   // The squared Sampson distance, f^2 num^2 / den: no square root. A loop of
   // its own, without the branchy cheirality test, so that it vectorises.
-  for (int i = 0; i < n; ++i) {
+  for (int i = begin; i < end; ++i) {
     double num, den;
     SampsonTerms(E, i, &num, &den);
-    e[i] = den > 0 ? f2 * num * num / den : kInf;
+    e[i - begin] = den > 0 ? f2 * num * num / den : kInf;
   }
   // The cheirality test only where it can change the verdict.
   if (!check_cheirality_) return;
-  for (int i = 0; i < n; ++i)
-    if (e[i] < max_error && !InFrontOrFar(m, i)) e[i] = kInf;
+  for (int i = begin; i < end; ++i)
+    if (e[i - begin] < max_error && !InFrontOrFar(m, i)) e[i - begin] = kInf;
 }
 
 bool FivePointEstimator::InFrontOrFar(const Model& m, int i) const {
@@ -345,10 +357,9 @@ double RotationOnlyEstimator::SquaredError(const Model& R_1_2, int i) const {
   return Residual(R_1_2, i).squaredNorm();
 }
 
-void RotationOnlyEstimator::SquaredErrors(const Model& R_1_2, double,
-                                          std::vector<double>* e) const {
-  e->resize(NumData());
-  for (int i = 0; i < NumData(); ++i) (*e)[i] = SquaredError(R_1_2, i);
+void RotationOnlyEstimator::SquaredErrors(const Model& R_1_2, double, int begin, int end,
+                                          double* e) const {
+  for (int i = begin; i < end; ++i) e[i - begin] = SquaredError(R_1_2, i);
 }
 
 bool RotationOnlyEstimator::Refine(const std::vector<int>& inliers, double sigma_px,
@@ -411,13 +422,12 @@ double StereoThreePointEstimator::SquaredError(const Model& T_1_2, int i) const 
   return (rig_.Project(p_2) - (*z2_)[i]).squaredNorm();
 }
 
-void StereoThreePointEstimator::SquaredErrors(const Model& T_1_2, double,
-                                              std::vector<double>* e) const {
+void StereoThreePointEstimator::SquaredErrors(const Model& T_1_2, double, int begin, int end,
+                                              double* e) const {
   const SE3 T_2_1 = T_1_2.Inverse();
-  e->resize(NumData());
-  for (int i = 0; i < NumData(); ++i) {
+  for (int i = begin; i < end; ++i) {
     const Eigen::Vector3d p_2 = T_2_1 * (*p1_)[i];
-    (*e)[i] = p_2.z() <= 1e-6 ? kInf : (rig_.Project(p_2) - (*z2_)[i]).squaredNorm();
+    e[i - begin] = p_2.z() <= 1e-6 ? kInf : (rig_.Project(p_2) - (*z2_)[i]).squaredNorm();
   }
 }
 
@@ -489,12 +499,12 @@ double P3PEstimator::SquaredError(const Model& T_w_c, int i) const {
   return (camera_.Project(p_c) - (*uv_)[i]).squaredNorm();
 }
 
-void P3PEstimator::SquaredErrors(const Model& T_w_c, double, std::vector<double>* e) const {
+void P3PEstimator::SquaredErrors(const Model& T_w_c, double, int begin, int end,
+                                 double* e) const {
   const SE3 T_c_w = T_w_c.Inverse();
-  e->resize(NumData());
-  for (int i = 0; i < NumData(); ++i) {
+  for (int i = begin; i < end; ++i) {
     const Eigen::Vector3d p_c = T_c_w * (*p_w_)[i];
-    (*e)[i] = p_c.z() <= 1e-6 ? kInf : (camera_.Project(p_c) - (*uv_)[i]).squaredNorm();
+    e[i - begin] = p_c.z() <= 1e-6 ? kInf : (camera_.Project(p_c) - (*uv_)[i]).squaredNorm();
   }
 }
 

@@ -36,9 +36,9 @@ std::vector<double> ParallaxAnglesDeg(const std::vector<Eigen::Vector3d>& f1,
 
 template <class Estimator, class Model>
 int CountBelow(const Estimator& estimator, const Model& model, double threshold_px) {
-  std::vector<double> e;
+  std::vector<double> e(estimator.NumData());
   const double t2 = threshold_px * threshold_px;
-  estimator.SquaredErrors(model, t2, &e);
+  estimator.SquaredErrors(model, t2, 0, estimator.NumData(), e.data());
   return static_cast<int>(std::count_if(e.begin(), e.end(), [t2](double x) { return x < t2; }));
 }
 
@@ -122,7 +122,14 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                        RotationOnlyEstimator::kMinNumSamples, 1, options.ransac.max_iterations);
   rotation_options.min_iterations = std::min(rotation_options.min_iterations,
                                              rotation_options.max_iterations);
-  const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, rotation_options);
+  // The test needs the best rotation only: one kept hypothesis, refined, no
+  // second RANSAC. The rotation mixture is built (below) only for the rare
+  // frame where the rotation wins.
+  RansacOptions test_options = rotation_options;
+  test_options.max_hypotheses = 1;
+  test_options.second_ransac = false;
+  test_options.refine_top = 0;
+  const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, test_options);
   if (!rot.report.success) return result;
   const ParallaxQuantiles parallax =
       MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
@@ -140,8 +147,10 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   }
   const double support = double(rotation_count) / std::max(1, essential_count);
   if (!NoParallax(parallax, thresholds) && support < options.rotation_support_ratio) return result;
+  const RansacResult<Eigen::Matrix3d> rotations = RunRansac(rotation, rotation_options);
+  if (!rotations.report.success) return result;
   RansacResult<RelativePose> out;
-  out.report = rot.report;
+  out.report = rotations.report;
   out.report.noise_px = result.report.noise_px;
   out.report.noise_measured = result.report.noise_measured;
   out.report.iterations += result.report.iterations;
@@ -155,7 +164,7 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                                  std::to_string(result.report.noise_px) +
                                  " px), a rotation keeps " + std::to_string(support) +
                                  " of the essential matrix's inliers";
-  for (const auto& h : rot.hypotheses) {
+  for (const auto& h : rotations.hypotheses) {
     Hypothesis<RelativePose> r;
     r.model.R_1_2 = h.model;
     r.model.t_1_2.setZero();

@@ -25,7 +25,7 @@ struct FivePointRejectionOptions {
   // local optimisation and no second RANSAC (the EKF, not RANSAC, estimates
   // the motion). The engine still polishes its best hypothesis on its inliers.
   bool local_optimization = false;
-  FivePointSolver solver = FivePointSolver::kStewenius;
+  FivePointSolver solver = FivePointSolver::kNisterSturm;
   // Median parallax below this (and its 90th percentile below 1.8 times it):
   // rotation-only hypotheses (hypothesis_engine.h).
   double min_parallax_deg = 0.1;

@@ -18,7 +18,7 @@ inline constexpr double kParallaxP90OverMedian = 1.8226;
 
 struct RelativePoseEngineOptions {
   RansacOptions ransac;
-  FivePointSolver solver = FivePointSolver::kStewenius;
+  FivePointSolver solver = FivePointSolver::kNisterSturm;
   bool check_cheirality = true;
   // Median rotation-compensated parallax of the inliers below this (deg):
   // standstill or pure rotation; the translation direction is then noise, so

@@ -16,9 +16,11 @@
 //   static constexpr int kMinNumSamples = s;
 //   int NumData() const;
 //   void Estimate(const std::vector<int>& sample, std::vector<Model>* models) const;
-//   // Squared image-space errors (px^2) of every datum: exact where below
-//   // max_error, otherwise any value >= max_error (lets costly tests be skipped).
-//   void SquaredErrors(const Model& m, double max_error, std::vector<double>* e) const;
+//   // Squared image-space errors (px^2) of data begin..end-1 into e[0..end-begin):
+//   // exact where below max_error, otherwise any value >= max_error (lets
+//   // costly tests be skipped).
+//   void SquaredErrors(const Model& m, double max_error, int begin, int end,
+//                      double* e) const;
 //   // Least squares on `inliers` starting at *m; covariance (tangent space of
 //   // the model, sigma_px image noise) if `covariance` is not null.
 //   bool Refine(const std::vector<int>& inliers, double sigma_px, int max_iterations,
@@ -211,7 +213,12 @@ class Ransac {
       est_.Estimate(sample, &models);
       for (Model& model : models) {
         ++report.models_evaluated;
-        double score = Score(model, &inliers);
+        // Once max_hypotheses are kept, a model scoring at or above the worst
+        // of them changes nothing (Keep drops it, and it is no new best):
+        // scoring stops there, which most wrong models reach early.
+        const bool full = static_cast<int>(kept.size()) >= options_.max_hypotheses;
+        double score = Score(model, &inliers,
+                             full ? kept.back().score : std::numeric_limits<double>::infinity());
         if (score < best_score && options_.local_optimization &&
             static_cast<int>(inliers.size()) > kS) {
           Model refined = model;
@@ -300,21 +307,31 @@ class Ransac {
   }
 
   // MSAC cost sum_i min(e_i, th^2) over all data, and the inliers (e_i < th^2).
-  double Score(const Model& model, std::vector<int>* inliers) const {
+  // With a finite `bound`, +inf (and a partial inlier list) as soon as the
+  // partial cost reaches it: the cost only grows, so such a model could not
+  // score below the bound. The sum runs in the same order either way, so the
+  // models scored to the end get the same bits.
+  double Score(const Model& model, std::vector<int>* inliers,
+               double bound = std::numeric_limits<double>::infinity()) const {
+    constexpr int kChunk = 128;
     const double th2 = options_.threshold_px * options_.threshold_px;
     const int n = est_.NumData();
     inliers->clear();
-    errors_.resize(n);
-    est_.SquaredErrors(model, th2, &errors_);
+    errors_.resize(std::min(n, kChunk));
     double cost = 0;
-    for (int i = 0; i < n; ++i) {
-      const double e = errors_[i];
-      if (e < th2) {
-        cost += e;
-        inliers->push_back(i);
-      } else {
-        cost += th2;
+    for (int begin = 0; begin < n; begin += kChunk) {
+      const int end = std::min(n, begin + kChunk);
+      est_.SquaredErrors(model, th2, begin, end, errors_.data());
+      for (int i = begin; i < end; ++i) {
+        const double e = errors_[i - begin];
+        if (e < th2) {
+          cost += e;
+          inliers->push_back(i);
+        } else {
+          cost += th2;
+        }
       }
+      if (cost >= bound) return std::numeric_limits<double>::infinity();
     }
     return cost;
   }
@@ -333,6 +350,9 @@ class Ransac {
   // Keeps the max_hypotheses best distinct hypotheses, sorted by score.
   void Keep(const Model& model, double score, const std::vector<int>& inliers, bool second,
             std::vector<Hypothesis<Model>>* kept) const {
+    // The common case, a model worse than all kept: no copy of its inliers.
+    if (static_cast<int>(kept->size()) >= options_.max_hypotheses && score >= kept->back().score)
+      return;
     Hypothesis<Model> h;
     h.model = model;
     h.inliers = inliers;
@@ -388,7 +408,8 @@ class Ransac {
         Model candidate = h.model;
         if (est_.Refine(SpreadSubset(h.inliers, &subset), options_.sigma_px,
                         options_.screen_iterations, &candidate, nullptr)) {
-          const double score = Score(candidate, &inliers);
+          // Bounded: a candidate not below the unscreened score is dropped.
+          const double score = Score(candidate, &inliers, r.score);
           if (score < r.score) {
             r.model = candidate;
             r.score = score;
@@ -419,7 +440,10 @@ class Ransac {
         if (!est_.Refine(inliers, options_.sigma_px, options_.refine_iterations, &candidate,
                          nullptr))
           break;
-        const double new_score = Score(candidate, &new_inliers);
+        // Bounded just above `score`: a worse candidate ends the rounds.
+        const double new_score =
+            Score(candidate, &new_inliers,
+                  std::nextafter(score, std::numeric_limits<double>::infinity()));
         if (new_score > score) break;
         m = candidate;
         score = new_score;
