@@ -85,10 +85,9 @@ void ExpectEssential(const Trial& t) {
 
 TEST(FivePointNister, RecoversTheTrueEssentialGeneralMotion) {
   const Trial t = RunTrials(2000, 0.5, /*forward=*/false, 1);
-  // At most 10 real solutions, and the true one among them nearly always:
-  // the few misses are samples whose elimination is ill-conditioned.
+  // The true solution among the roots nearly always: the few misses are
+  // samples whose elimination is ill-conditioned.
   EXPECT_GE(t.recovered, 0.995 * t.trials) << t.recovered << " of " << t.trials;
-  EXPECT_LE(t.solutions, 10 * t.trials);
   ExpectEssential(t);
 }
 
@@ -99,6 +98,8 @@ TEST(FivePointNister, RecoversTheTrueEssentialForwardMotion) {
   ExpectEssential(t);
 }
 
+// Degenerate samples: the solver must return (no hang, no crash) and append
+// only matrices that are finite and essential.
 TEST(FivePointNister, DegenerateSamplesGiveNothingNonFinite) {
   const auto pair = MakeSyntheticPair(testing::TestMotion(), 5, 0.0, 0.0, 7);
   Eigen::Vector3d f1[5], f2[5];
@@ -107,14 +108,22 @@ TEST(FivePointNister, DegenerateSamplesGiveNothingNonFinite) {
     f1[i] = pair.f_1[0];
     f2[i] = pair.f_2[0];
   }
+  const auto expect_essential = [](const std::vector<Eigen::Matrix3d>& Es) {
+    for (const auto& E : Es) {
+      ASSERT_TRUE(E.allFinite());
+      const Eigen::Matrix3d EEt = E * E.transpose();
+      EXPECT_LE((2 * EEt * E - EEt.trace() * E).cwiseAbs().maxCoeff(), 1e-6);
+      EXPECT_LE(std::abs(E.determinant()), 1e-6);
+    }
+  };
   std::vector<Eigen::Matrix3d> Es;
   SolveFivePointNister(f1, f2, &Es);
-  for (const auto& E : Es) EXPECT_TRUE(E.allFinite());
+  expect_essential(Es);
   // No motion at all: every bearing pair identical, E = [t]x for any t.
   for (int i = 0; i < 5; ++i) f2[i] = f1[i] = pair.f_1[i];
   Es.clear();
   SolveFivePointNister(f1, f2, &Es);
-  for (const auto& E : Es) EXPECT_TRUE(E.allFinite());
+  expect_essential(Es);
 }
 
 // `rsslam bench five_point --quick` runs and reports, for our solver, the

@@ -87,13 +87,15 @@ double EvalZ(const PolyZ<N>& p, double z, double* derivative) {
 // Real roots of a polynomial of degree at most 10 (ascending coefficients) by
 // Sturm's theorem, as Nister (sec. 3.2.4): bisection on the count of sign
 // changes of the Sturm sequence isolates each root, which is then refined by
-// Newton steps kept inside its bracket. Leading coefficients that vanish
-// against the largest lower the degree.
+// Newton steps kept inside its bracket. Only a leading coefficient below
+// 1e-25 of the largest lowers the degree: a small one is a large root (a
+// solution whose W coefficient nearly vanishes), not rounding, and the Cauchy
+// bound stays below about 1e25, where z^10 is still finite.
 int RealRoots(const PolyZ<10>& p, double roots[10]) {
   const double scale = p.cwiseAbs().maxCoeff();
   if (!(scale > 0) || !std::isfinite(scale)) return 0;
   int n = 10;
-  while (n > 0 && std::abs(p[n]) <= 1e-14 * scale) --n;
+  while (n > 0 && std::abs(p[n]) <= 1e-25 * scale) --n;
   if (n == 0) return 0;
   // The Sturm sequence s_0 = p, s_1 = p', s_k+1 = -rem(s_k-1, s_k), each
   // scaled to a leading coefficient of magnitude 1 (signs kept).

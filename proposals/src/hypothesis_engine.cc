@@ -122,14 +122,7 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                        RotationOnlyEstimator::kMinNumSamples, 1, options.ransac.max_iterations);
   rotation_options.min_iterations = std::min(rotation_options.min_iterations,
                                              rotation_options.max_iterations);
-  // The test needs the best rotation only: one kept hypothesis, refined, no
-  // second RANSAC. The rotation mixture is built (below) only for the rare
-  // frame where the rotation wins.
-  RansacOptions test_options = rotation_options;
-  test_options.max_hypotheses = 1;
-  test_options.second_ransac = false;
-  test_options.refine_top = 0;
-  const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, test_options);
+  const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, rotation_options);
   if (!rot.report.success) return result;
   const ParallaxQuantiles parallax =
       MeasureParallax(f1, f2, result.best().model.R_1_2, result.best().inliers);
@@ -147,10 +140,8 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
   }
   const double support = double(rotation_count) / std::max(1, essential_count);
   if (!NoParallax(parallax, thresholds) && support < options.rotation_support_ratio) return result;
-  const RansacResult<Eigen::Matrix3d> rotations = RunRansac(rotation, rotation_options);
-  if (!rotations.report.success) return result;
   RansacResult<RelativePose> out;
-  out.report = rotations.report;
+  out.report = rot.report;
   out.report.noise_px = result.report.noise_px;
   out.report.noise_measured = result.report.noise_measured;
   out.report.iterations += result.report.iterations;
@@ -164,7 +155,7 @@ RansacResult<RelativePose> EstimateRelativePose(const std::vector<Eigen::Vector3
                                  std::to_string(result.report.noise_px) +
                                  " px), a rotation keeps " + std::to_string(support) +
                                  " of the essential matrix's inliers";
-  for (const auto& h : rotations.hypotheses) {
+  for (const auto& h : rot.hypotheses) {
     Hypothesis<RelativePose> r;
     r.model.R_1_2 = h.model;
     r.model.t_1_2.setZero();
