@@ -206,10 +206,12 @@ int RealRoots(const PolyZ<10>& p, double roots[10]) {
 
 // Gauss-Newton on the ten cubic constraints M m(x, y, z) = 0: the root of the
 // degree-10 polynomial and the back-substituted (x, y) inherit the rounding
-// of the elimination (1e-5 relative in forward motion); up to three steps
-// on the constraints themselves bring them to machine precision.
+// of the elimination (1e-5 relative in forward motion); steps on the
+// constraints themselves bring them to machine precision, nearly always in
+// one or two. Up to eight: a root of a close pair needs more, and with three
+// the true solution was lost on 0.27% of forward samples, with eight 0.12%.
 void PolishSolution(const Eigen::Matrix<double, 10, 20>& M, Eigen::Vector3d* xyz) {
-  for (int iteration = 0; iteration < 3; ++iteration) {
+  for (int iteration = 0; iteration < 8; ++iteration) {
     double pw[3][4];
     for (int v = 0; v < 3; ++v) {
       pw[v][0] = 1;
