@@ -24,8 +24,9 @@ struct RelativePose {
 };
 
 // kStewenius, kNister: OpenGV's. kNisterSturm: ours (five_point_solver.h),
-// Nister's polynomial with Sturm root isolation, 2.4x faster than OpenGV's
-// Stewenius on KITTI-like motion and as accurate after its polishing.
+// Nister's polynomial with Sturm root isolation: 9-10 us a call against 25-29
+// for OpenGV's Stewenius, with the true solution among its roots on 99.9% of
+// noise-free samples against 99.92-99.97% (rsslam bench five_point).
 enum class FivePointSolver { kStewenius, kNister, kNisterSturm };
 const char* ToString(FivePointSolver solver);
 FivePointSolver FivePointSolverFromString(const std::string& name);
