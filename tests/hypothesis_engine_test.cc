@@ -189,6 +189,45 @@ TEST(HypothesisEngine, BoundedScoreIsTheFullScoreOrInfinity) {
   EXPECT_EQ(bounded, 3 * 200);
 }
 
+// The whole loop, bounded scoring on and off: every hypothesis, score,
+// inlier set, weight and count the same, for the 5-point (mixture and
+// screened) and the stereo 3-point estimators.
+template <class Estimator>
+void ExpectSameRuns(const Estimator& est, RansacOptions options) {
+  options.bounded_scoring = false;
+  const auto reference = RunRansac(est, options);
+  options.bounded_scoring = true;
+  const auto bounded = RunRansac(est, options);
+  ASSERT_TRUE(reference.report.success);
+  EXPECT_EQ(bounded.report.iterations, reference.report.iterations);
+  EXPECT_EQ(bounded.report.second_iterations, reference.report.second_iterations);
+  EXPECT_EQ(bounded.report.models_evaluated, reference.report.models_evaluated);
+  EXPECT_EQ(bounded.report.num_inliers, reference.report.num_inliers);
+  ASSERT_EQ(bounded.hypotheses.size(), reference.hypotheses.size());
+  for (size_t k = 0; k < reference.hypotheses.size(); ++k) {
+    const auto &a = bounded.hypotheses[k], &b = reference.hypotheses[k];
+    EXPECT_EQ(a.score, b.score) << k;
+    EXPECT_EQ(a.weight, b.weight) << k;
+    EXPECT_EQ(a.inliers, b.inliers) << k;
+    EXPECT_EQ(a.from_second_ransac, b.from_second_ransac) << k;
+    EXPECT_EQ(a.covariance, b.covariance) << k;
+  }
+}
+
+TEST(HypothesisEngine, BoundedScoringChangesNoResult) {
+  for (uint64_t seed : {3, 4, 5}) {
+    const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.5, 0.5, seed);
+    const FivePointEstimator five(&pair.f_1, &pair.f_2, 500.0);
+    RansacOptions options;
+    options.threshold_px = 2.0;
+    options.seed = seed;
+    ExpectSameRuns(five, options);  // the proposals' mixture, second RANSAC on
+    options.second_ransac = false;
+    options.refine_top = 3;
+    ExpectSameRuns(five, options);  // one pose: screened, the best 3 refined
+  }
+}
+
 TEST(HypothesisEngine, FivePointRecoversTheMotionThroughOutliers) {
   const auto pair = testing::MakeSyntheticPair(testing::TestMotion(), 300, 0.4, 0.5, 3);
   RelativePoseEngineOptions options;
@@ -475,6 +514,7 @@ TEST(HypothesisEngine, StereoThreePointRecoversTheMotion) {
   for (int i : result.best().inliers) false_in += outlier[i];
   EXPECT_LT(false_in, 5);
   EXPECT_EQ(result.best().covariance.rows(), 6);
+  ExpectSameRuns(est, options);  // bounded scoring changes nothing here either
 }
 
 TEST(HypothesisEngine, P3PRecoversTheCameraPoseAgainstMapPoints) {

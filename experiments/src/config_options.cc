@@ -131,6 +131,8 @@ void BindRansacOptions(Binder& b, RansacOptions* o) {
   b.Field("min_iterations", &o->min_iterations);
   b.Field("max_iterations", &o->max_iterations);
   b.Field("local_optimization", &o->local_optimization, "LO-RANSAC refinement of each new best");
+  b.Field("bounded_scoring", &o->bounded_scoring,
+          "stop scoring a model that cannot be kept; changes only the time");
   b.Field("min_num_data", &o->min_num_data);
   b.Field("min_inlier_ratio", &o->min_inlier_ratio);
   b.Field("min_inliers", &o->min_inliers, "fewer: no model; -1: twice the minimal sample");

@@ -69,6 +69,10 @@ struct RansacOptions {
   int max_iterations = 2000;
   uint64_t seed = 1;           // the loop's mt19937_64 seed: same seed, same result
   bool local_optimization = true;  // refine each new best and rescore (LO-RANSAC)
+  // Stop scoring a model once its partial cost shows it cannot be kept (or
+  // win a refinement round). It changes no result, only the time; off is
+  // for checking that (tests) or timing the difference.
+  bool bounded_scoring = true;
   int min_num_data = 0;        // fewer correspondences than this: degenerate
   double min_inlier_ratio = 0.0;   // below this: degenerate (kLowInlierRatio)
   // Fewer inliers of the best hypothesis than this: degenerate too
@@ -216,7 +220,8 @@ class Ransac {
         // Once max_hypotheses are kept, a model scoring at or above the worst
         // of them changes nothing (Keep drops it, and it is no new best):
         // scoring stops there, which most wrong models reach early.
-        const bool full = static_cast<int>(kept.size()) >= options_.max_hypotheses;
+        const bool full = options_.bounded_scoring &&
+                          static_cast<int>(kept.size()) >= options_.max_hypotheses;
         double score = Score(model, &inliers,
                              full ? kept.back().score : std::numeric_limits<double>::infinity());
         if (score < best_score && options_.local_optimization &&
@@ -341,6 +346,11 @@ class Ransac {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
 
+  // `bound`, or no bound when bounded_scoring is off.
+  double Bound(double bound) const {
+    return options_.bounded_scoring ? bound : std::numeric_limits<double>::infinity();
+  }
+
   bool Same(const Model& a, const Model& b) const {
     double rot = 0, trans = 0;
     est_.Distance(a, b, &rot, &trans);
@@ -409,7 +419,7 @@ class Ransac {
         if (est_.Refine(SpreadSubset(h.inliers, &subset), options_.sigma_px,
                         options_.screen_iterations, &candidate, nullptr)) {
           // Bounded: a candidate not below the unscreened score is dropped.
-          const double score = Score(candidate, &inliers, r.score);
+          const double score = Score(candidate, &inliers, Bound(r.score));
           if (score < r.score) {
             r.model = candidate;
             r.score = score;
@@ -441,9 +451,9 @@ class Ransac {
                          nullptr))
           break;
         // Bounded just above `score`: a worse candidate ends the rounds.
-        const double new_score =
-            Score(candidate, &new_inliers,
-                  std::nextafter(score, std::numeric_limits<double>::infinity()));
+        const double new_score = Score(
+            candidate, &new_inliers,
+            Bound(std::nextafter(score, std::numeric_limits<double>::infinity())));
         if (new_score > score) break;
         m = candidate;
         score = new_score;
