@@ -63,15 +63,16 @@ StereoRig Rig() {
 
 // `n` old landmarks around the camera, seen again by tracks 1000 + i as
 // stereo measurements with `noise_px` of pixel noise; landmark 0 is
-// `outlier_m` off.
-Scene MakeScene(int n, double noise_px, double outlier_m) {
+// `outlier_m` off; depth_scale moves the points that much further out.
+Scene MakeScene(int n, double noise_px, double outlier_m, double depth_scale = 1.0) {
   Scene s;
   s.T_w_c_true = SE3::Exp((Vector6d() << 0.3, -0.2, 0.1, 0.05, -0.1, 0.2).finished());
   const StereoRig rig = Rig();
   CounterRng rng(7, 0, 0, RngStream::kProposal);
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d p_c(rng.Uniform() * 2 - 1, rng.Uniform() * 1.5 - 0.75,
-                              1 + 2 * rng.Uniform());
+    const Eigen::Vector3d p_c = depth_scale * Eigen::Vector3d(rng.Uniform() * 2 - 1,
+                                                              rng.Uniform() * 1.5 - 0.75,
+                                                              1 + 2 * rng.Uniform());
     Landmark l;
     l.x = s.T_w_c_true * p_c;
     if (i == 0) l.x.x() += outlier_m;
@@ -163,6 +164,29 @@ TEST(LoopClosureProposal, TooFewUsableAnchorsFallBackToTheInnerProposal) {
   EXPECT_LT((proposal.Sample({0, &t.particle}, rng).T_w_c.translation() - elsewhere.translation())
                 .norm(),
             1e-12);
+}
+
+// An imprecise alignment (10 anchors 10-30 m away from an 11 cm baseline: a
+// position std of decimetres) is not sampled from; the same anchors at 1-3 m
+// are.
+TEST(LoopClosureProposal, AnImpreciseAlignmentLeavesThePoseToTheInnerProposal) {
+  const SE3 elsewhere = SE3::Exp((Vector6d() << 5, 5, 5, 0, 0, 0).finished());
+  FastSlamLoopClosureOptions o;
+  for (const double depth_scale : {10.0, 1.0}) {
+    Scene s = MakeScene(10, 0.3, 0.0, depth_scale);
+    LoopClosureProposal proposal(std::make_shared<FixedProposal>(elsewhere), Rig(), o);
+    proposal.SetAnchors(s.anchors);
+    proposal.Prepare(ContextFor(s.frame));
+    CounterRng rng(3, 1, 0, RngStream::kProposal);
+    const double from_elsewhere =
+        (proposal.Sample({0, &s.particle}, rng).T_w_c.translation() - elsewhere.translation()).norm();
+    if (depth_scale > 1) EXPECT_LT(from_elsewhere, 1e-12);
+    else EXPECT_GT(from_elsewhere, 1.0);
+  }
+  o.max_std_m = 0.001;  // below min_std_m
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("max_std_m"));
 }
 
 // ---------------------------------------------------------------- config
@@ -286,10 +310,11 @@ TEST(FastSlamLoopClosureRun, ARenderedSecondLapClosesOnTheFirstAndEndsNearTheTru
   EXPECT_GT(on.closures, 10);
   EXPECT_EQ(on.false_detections, 0);  // precision 100%
   // Back at the start the old map is the least drifted: the closure pulls
-  // the end pose onto it (measured 0.06 against 0.51 m). The whole run's ATE
-  // drops less (0.111 against 0.119 m): the second lap inherits the first
-  // lap's drift where it relocalises; fastslam_loop.sweep.yaml compares 10
-  // rooms. The run is repeatable, so the small margin is no flake.
+  // the end pose onto it (measured 0.045 against 0.28 m). The whole run's
+  // ATE drops less (0.067 against 0.079 m): the second lap inherits the
+  // first lap's drift where it relocalises; fastslam_loop.sweep.yaml
+  // compares 10 rooms. The run is repeatable, so the small margin is no
+  // flake.
   EXPECT_LT(on.end_error, 0.5 * off.end_error);
   EXPECT_LT(on.ate, off.ate);
 }

@@ -2,8 +2,10 @@
 // analytic Jacobian against central differences.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "rsslam/core/camera.h"
 #include "rsslam/core/se3.h"
@@ -192,6 +194,47 @@ TEST(StereoRig, ProjectTriangulateAndJacobians) {
   bad.baseline = -0.5;
   std::string error;
   EXPECT_FALSE(bad.IsValid(&error));
+}
+
+// The stereo noise models against samples drawn the way each describes:
+// shared_keypoint, uR = uL - (d + n_d) with uL, v the keypoint's noisy
+// position; independent, three draws. The sample covariances match; under
+// the shared model the triangulated depth's std is the disparity's alone,
+// times Z / d.
+TEST(StereoRig, MeasurementCovarianceMatchesTheNoiseItDescribes) {
+  const StereoRig rig{TestCamera(), 0.537};
+  const Eigen::Vector3d p(-2.0, 0.7, 25.0);
+  const Eigen::Vector3d z0 = rig.Project(p);
+  const double sk = 0.8, sd = 0.12;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n01(0, 1);
+  const int n = 200000;
+  Eigen::Matrix3d shared = Eigen::Matrix3d::Zero(), independent = Eigen::Matrix3d::Zero();
+  std::vector<double> depth;
+  for (int i = 0; i < n; ++i) {
+    const double du = sk * n01(rng), dv = sk * n01(rng), dd = sd * n01(rng);
+    const Eigen::Vector3d e(du, du - dd, dv);  // uR = (uL + du) - (d + dd)
+    shared += e * e.transpose() / n;
+    depth.push_back(rig.Triangulate(z0 + e).z());
+    const Eigen::Vector3d f(sk * n01(rng), sk * n01(rng), sk * n01(rng));
+    independent += f * f.transpose() / n;
+  }
+  const Eigen::Matrix3d R = StereoMeasurementCovariance(sk, sd);
+  EXPECT_LT((shared - R).norm(), 0.01 * R.norm());
+  EXPECT_NEAR(R(0, 0) + R(1, 1) - 2 * R(0, 1), sd * sd, 1e-15);  // var(uL - uR)
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(R).eigenvalues().minCoeff(), 0);
+  const Eigen::Matrix3d I = StereoMeasurementCovariance(sk, std::nan(""));
+  EXPECT_LT((I - sk * sk * Eigen::Matrix3d::Identity()).norm(), 1e-15);
+  EXPECT_LT((independent - I).norm(), 0.01 * I.norm());
+  Eigen::Matrix3d Jt;
+  rig.Triangulate(z0, &Jt);
+  const double var_z = (Jt * R * Jt.transpose())(2, 2);
+  const double d = z0.x() - z0.y();
+  EXPECT_NEAR(std::sqrt(var_z), p.z() / d * sd, 1e-9);
+  double mean = 0, m2 = 0;
+  for (double x : depth) mean += x / n;
+  for (double x : depth) m2 += (x - mean) * (x - mean) / n;
+  EXPECT_NEAR(std::sqrt(m2), std::sqrt(var_z), 0.02 * std::sqrt(var_z));
 }
 
 TEST(RgbdCamera, ProjectBackprojectAndNoiseGrowsWithDepthSquared) {

@@ -107,6 +107,18 @@ TEST(MeasurementModels, PredictionMatchesTheCameraModels) {
   EXPECT_NEAR(Predict(MakeSensor(SensorKind::kRgbd), l, T).z.z(), p_c.z(), 1e-12);
 }
 
+// A stereo frame's disparity sigma selects the shared-keypoint covariance;
+// without one (NaN, the feature-level simulator) the three are independent.
+// Mono and RGB-D ignore it.
+TEST(MeasurementModels, StereoNoiseFollowsTheFramesDisparitySigma) {
+  const Eigen::Vector3d z(300, 290, 200);
+  const SensorModel stereo = MakeSensor(SensorKind::kStereo);
+  EXPECT_EQ(stereo.Noise(z, 1.5, 0.1), StereoMeasurementCovariance(1.5, 0.1));
+  EXPECT_EQ(stereo.Noise(z, 1.5), (2.25 * Eigen::Matrix3d::Identity()).eval());
+  EXPECT_EQ(MakeSensor(SensorKind::kMono).Noise(z, 1.5, 0.1), MakeSensor(SensorKind::kMono).Noise(z, 1.5));
+  EXPECT_EQ(MakeSensor(SensorKind::kRgbd).Noise(z, 1.5, 0.1), MakeSensor(SensorKind::kRgbd).Noise(z, 1.5));
+}
+
 TEST(MeasurementModels, PredictedVisibleEqualsThePredictionsFlag) {
   // Points all around the camera, near and far, and inverse-depth points at
   // infinity, through every sensor's depth range and image border.

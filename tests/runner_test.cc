@@ -210,7 +210,8 @@ TEST(RunConfig, EveryLibraryOptionIsBoundByName) {
   const ExperimentConfig c = ParseExperimentConfig(
       "dataset: {kind: sim, path: w.yaml}\n"
       "frontend: {features: {type: shi_tomasi, num_features: 321}, tracker: {matcher: {ratio: "
-      "0.7}, filters: {dispersion: false}}, gate: {enabled: false}, stereo: {subpixel: false}}\n"
+      "0.7}, filters: {dispersion: false}}, gate: {enabled: false}, stereo: {subpixel: false, noise_model: "
+      "independent}}\n"
       "estimator: {proposal: fastslam2, fastslam: {num_particles: 7, resampling: {scheme: "
       "residual}}, proposals: {ransac: {stereo: {threshold_px: 2.5, second_ransac: false}, mono: "
       "{solver: nister}}, fastslam2: {iterations: 5}}}\n",
@@ -221,6 +222,7 @@ TEST(RunConfig, EveryLibraryOptionIsBoundByName) {
   EXPECT_FALSE(c.frontend.tracker.filters.dispersion);
   EXPECT_FALSE(c.frontend.gate.enabled);
   EXPECT_FALSE(c.frontend.stereo.subpixel);
+  EXPECT_EQ(c.frontend.stereo.noise_model, StereoNoiseModel::kIndependent);
   EXPECT_EQ(c.estimator.proposal, ProposalType::kFastSlam2);
   EXPECT_EQ(c.estimator.fastslam.num_particles, 7);
   EXPECT_EQ(c.estimator.fastslam.resampling.scheme, ResamplingScheme::kResidual);
@@ -236,6 +238,25 @@ TEST(RunConfig, EveryLibraryOptionIsBoundByName) {
     FAIL() << "expected an InputError";
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("num_particles"));
+  }
+  // The shared-keypoint noise model describes the sub-pixel search's right
+  // column; without the search it would be a wrong model, so it is an error.
+  try {
+    ParseExperimentConfig(
+        "dataset: {kind: sim, path: w.yaml}\nfrontend: {stereo: {subpixel: false}}\n", "run.yaml");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("noise_model"));
+    EXPECT_THAT(e.what(), HasSubstr("independent"));
+  }
+  // An unknown model names the known ones.
+  try {
+    ParseExperimentConfig(
+        "dataset: {kind: sim, path: w.yaml}\nfrontend: {stereo: {noise_model: gaussian}}\n",
+        "run.yaml");
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("shared_keypoint"));
   }
 }
 

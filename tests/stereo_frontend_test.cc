@@ -94,7 +94,9 @@ TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
     ASSERT_TRUE(f.HasStereo());
     depth_err.push_back(std::abs(f.p_c->z() - 500 * 0.5 / disparity) / (500 * 0.5 / disparity));
     // Covariance: symmetric positive definite, depth the most uncertain
-    // axis, and equal to J Sigma J^T of the rig's Triangulate.
+    // axis, and equal to J Sigma J^T of the rig's Triangulate, Sigma the
+    // shared-keypoint covariance: the keypoint's sigma (octave-scaled) on
+    // uL, uR and v together, disparity_sigma_px on the disparity alone.
     const Eigen::Matrix3d& C = f.cov_p_c;
     EXPECT_LT((C - C.transpose()).norm(), 1e-12);
     EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(), 0);
@@ -102,7 +104,14 @@ TEST(StereoMatcher, RecoversAKnownSubpixelDisparityAndItsDepth) {
     Eigen::Matrix3d J;
     rig.Triangulate(Eigen::Vector3d(fl.keypoints[m.left].pt.x, f.u_right, fl.keypoints[m.left].pt.y), &J);
     const double s = std::pow(1.2, std::max(fl.keypoints[m.left].octave, 0));
-    EXPECT_LT((C - s * s * J * J.transpose()).norm(), 1e-9 * C.norm());
+    const double sd = StereoMatcherOptions{}.disparity_sigma_px;
+    Eigen::Matrix3d Sigma;
+    Sigma << s * s, s * s, 0, s * s, s * s + sd * sd, 0, 0, 0, s * s;
+    EXPECT_LT((C - J * Sigma * J.transpose()).norm(), 1e-9 * C.norm());
+    // The depth's variance is the disparity's alone, scaled by (dZ/dd)^2:
+    // the keypoint's error moves the point across the ray, not along it.
+    const double Z = f.p_c->z(), d = fl.keypoints[m.left].pt.x - f.u_right;
+    EXPECT_NEAR(C(2, 2), (Z / d) * (Z / d) * sd * sd, 1e-9 * C(2, 2));
   }
   EXPECT_LT(Median(depth_err), 0.01);
   // Wrongly sized pair: an error, not a guess.
@@ -308,6 +317,130 @@ TEST(StereoFrontendSim, PointsMatchTheTruthAndTrackIdsDoNotJump) {
   // Issue 6: under 1%. With the exact (linear) descriptor index 24 of 7156
   // tracks jump (0.34%); FLANN's approximate LSH gave 1.2%.
   EXPECT_LT(jump_fraction, 0.01);
+}
+
+// 1.4826 times the median absolute deviation: the std of the Gaussian
+// core, not of the few mismatches in the tails.
+double RobustStd(std::vector<double> v) {
+  const double m = Median(v);
+  for (double& x : v) x = std::abs(x - m);
+  return 1.4826 * Median(v);
+}
+
+// Residuals of the stereo measurements (uL, uR, v) of tracked points, each
+// predicted from the point triangulated in the previous frame and moved by
+// the true motion: the keypoint's error (v; uL also carries the depth's)
+// and the disparity's, each summed over two frames. Pairs off by more than
+// 5 px (mismatches) are left out.
+struct PairResiduals {
+  std::vector<double> v, disparity;
+};
+template <typename LoadFn>
+PairResiduals TrackedPairResiduals(Frontend* frontend, const StereoRig& rig, size_t frames,
+                                   double max_depth, LoadFn load) {
+  PairResiduals out;
+  std::map<int64_t, Eigen::Vector3d> prev_points;
+  SE3 T_w_prev;
+  for (size_t i = 0; i < frames; ++i) {
+    SE3 T_w_c;
+    const FrameMeasurements m = frontend->Process(load(i, &T_w_c));
+    std::map<int64_t, Eigen::Vector3d> points_now;
+    const SE3 T_now_prev = T_w_c.Inverse() * T_w_prev;
+    for (const auto& f : m.features) {
+      if (!f.p_c) continue;
+      points_now[f.track_id] = *f.p_c;
+      const auto it = prev_points.find(f.track_id);
+      if (i == 0 || it == prev_points.end() || f.p_c->z() > max_depth) continue;
+      const Eigen::Vector3d e =
+          Eigen::Vector3d(f.uv.x(), f.u_right, f.uv.y()) - rig.Project(T_now_prev * it->second);
+      if (e.norm() > 5) continue;
+      out.v.push_back(e.z());
+      out.disparity.push_back(e.x() - e.y());
+    }
+    prev_points = std::move(points_now);
+    T_w_prev = T_w_c;
+  }
+  return out;
+}
+
+// Why the stereo noise model is shared_keypoint (camera.h
+// StereoMeasurementCovariance): the sub-pixel search measures the
+// disparity far more precisely than a keypoint's position. On the rendered
+// street, against the true depth, the disparity is unbiased to 0.01 px with
+// a 0.075 px std (the independent model assumed 1.4 px); between frames,
+// the disparity's residual is a small fraction of the keypoint's.
+TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
+  const Simulation sim(StreetStereo("smooth", 20));
+  const DatasetCalibration calib = StereoCalibration(sim);
+  FrontendOptions o;
+  o.features.num_features = 1000;
+  auto frontend = Frontend::Create(o, calib);
+  const double fb = calib.camera.fx * calib.stereo->baseline;
+  std::vector<double> err;
+  std::vector<SimFrame> frames;
+  for (size_t i = 0; i < sim.size(); ++i) {
+    frames.push_back(sim.Render(i));
+    const SimFrame& s = frames.back();
+    const FrameMeasurements m = frontend->Process(ToDatasetFrame(s));
+    EXPECT_DOUBLE_EQ(m.disparity_sigma, o.stereo.disparity_sigma_px);
+    for (const auto& f : m.features) {
+      if (!f.HasStereo() || !TrueDepth(s.true_depth, f.uv)) continue;
+      // 1/z is affine in the pixel on a face: interpolate it at the keypoint.
+      const int u0 = static_cast<int>(std::floor(f.uv.x())), v0 = static_cast<int>(std::floor(f.uv.y()));
+      const double a = f.uv.x() - u0, b = f.uv.y() - v0;
+      auto inv_z = [&](int x, int y) { return 1.0 / s.true_depth.at<float>(y, x); };
+      const double true_disparity =
+          fb * ((1 - a) * (1 - b) * inv_z(u0, v0) + a * (1 - b) * inv_z(u0 + 1, v0) +
+                (1 - a) * b * inv_z(u0, v0 + 1) + a * b * inv_z(u0 + 1, v0 + 1));
+      const double e = f.uv.x() - f.u_right - true_disparity;
+      if (std::abs(e) < 2) err.push_back(e);  // not a mismatch
+    }
+  }
+  auto fresh = Frontend::Create(o, calib);
+  const PairResiduals pairs =
+      TrackedPairResiduals(fresh.get(), *calib.stereo, frames.size(), 30, [&](size_t i, SE3* T) {
+        *T = frames[i].T_w_c;
+        return ToDatasetFrame(frames[i]);
+      });
+  const double sd_pairs = RobustStd(pairs.disparity), sv_pairs = RobustStd(pairs.v);
+  std::cout << "[frontend numbers] sim street stereo: disparity error against the truth, median "
+            << Median(err) << " px, robust std " << RobustStd(err) << " px over " << err.size()
+            << "; between frames, robust std of v " << sv_pairs << " px, of the disparity "
+            << sd_pairs << " px over " << pairs.v.size() << "\n";
+  ASSERT_GT(err.size(), 3000u);
+  EXPECT_LT(std::abs(Median(err)), 0.03);
+  EXPECT_LT(RobustStd(err), 0.15);
+  ASSERT_GT(pairs.v.size(), 3000u);
+  EXPECT_LT(sd_pairs, 0.5 * sv_pairs);
+  // The independent model's frames carry no disparity sigma.
+  o.stereo.noise_model = StereoNoiseModel::kIndependent;
+  EXPECT_TRUE(std::isnan(Frontend::Create(o, calib)->Process(ToDatasetFrame(frames[0])).disparity_sigma));
+}
+
+// The same between-frames check on KITTI, with the ground-truth motion
+// (whose own error adds to both residuals): 01 and 06 give 0.21 and 0.19 px
+// for the disparity against 0.67 and 0.78 px for v, so at most 0.14 px a
+// frame for the disparity (StereoMatcherOptions::disparity_sigma_px).
+TEST(StereoFrontendKitti, DisparityErrorIsAFractionOfTheKeypointError) {
+  RSSLAM_REQUIRE_SHARED_DATA(root, "kitti_odometry");
+  for (const std::string seq : {"01", "06"}) {
+    const auto ds = OpenDataset(Kitti(root, seq));
+    FrontendOptions o;
+    o.features.num_features = 2000;
+    auto frontend = Frontend::Create(o, ds->calibration());
+    const PairResiduals pairs = TrackedPairResiduals(
+        frontend.get(), *ds->calibration().stereo, ds->size(), 30,
+        [&](size_t i, SE3* T) {
+          Frame frame = ds->Load(i);
+          *T = *frame.T_w_c;
+          return frame;
+        });
+    const double sd = RobustStd(pairs.disparity), sv = RobustStd(pairs.v);
+    std::cout << "[frontend numbers] kitti_" << seq << " between frames: robust std of v " << sv
+              << " px, of the disparity " << sd << " px over " << pairs.v.size() << "\n";
+    ASSERT_GT(pairs.v.size(), 800u) << seq;
+    EXPECT_LT(sd, 0.4 * sv) << seq;
+  }
 }
 
 // The right image's features on a second thread (the default) or inline:

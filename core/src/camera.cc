@@ -90,6 +90,16 @@ Eigen::Vector3d StereoRig::Triangulate(const Eigen::Vector3d& z, Eigen::Matrix3d
   return {xn * Z, yn * Z, Z};
 }
 
+Eigen::Matrix3d StereoMeasurementCovariance(double pixel_sigma, double disparity_sigma) {
+  const double s2 = pixel_sigma * pixel_sigma;
+  if (std::isnan(disparity_sigma)) return s2 * Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R;
+  R << s2, s2, 0,
+       s2, s2 + disparity_sigma * disparity_sigma, 0,
+       0, 0, s2;
+  return R;
+}
+
 bool RgbdCamera::IsValid(std::string* error) const {
   if (!intrinsics.IsValid(error)) return false;
   if (!(min_depth > 0 && max_depth > min_depth)) {

@@ -303,7 +303,7 @@ bool FastSlam::SightingOf(const Feature& f, const Eigen::Vector3d& z, const Fram
       if (!(z.z() > 0)) return false;
       p_c = sensor_.camera.Backproject(z.head<2>(), z.z(), &J);
     }
-    cov = J * sensor_.Noise(z, frame.pixel_sigma) * J.transpose();
+    cov = J * sensor_.Noise(z, frame.pixel_sigma, frame.disparity_sigma) * J.transpose();
   }
   if (!(p_c.z() > 0)) return false;
   // The parameterisation by Civera's linearity index, as for converting
@@ -523,7 +523,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       if (!maybe_delete(id, l)) store(id, std::move(l));
       continue;
     }
-    const Eigen::Matrix3d noise = sensor_.Noise(z, frame.pixel_sigma);
+    const Eigen::Matrix3d noise = sensor_.Noise(z, frame.pixel_sigma, frame.disparity_sigma);
     // A monocular landmark seen for the second time: its depth from the two views.
     const bool second_view = options_.iterated_first_update && sensor_.kind == SensorKind::kMono &&
                              l.kind == LandmarkKind::kInverseDepth && l.num_observed <= 1;

@@ -41,7 +41,8 @@ bool SensorModel::MeasurementOf(const Feature& f, Eigen::Vector3d* z) const {
   return false;
 }
 
-Eigen::Matrix3d SensorModel::Noise(const Eigen::Vector3d& z, double pixel_sigma) const {
+Eigen::Matrix3d SensorModel::Noise(const Eigen::Vector3d& z, double pixel_sigma,
+                                   double disparity_sigma) const {
   const double s2 = pixel_sigma * pixel_sigma;
   Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
   switch (kind) {
@@ -49,7 +50,7 @@ Eigen::Matrix3d SensorModel::Noise(const Eigen::Vector3d& z, double pixel_sigma)
       R(0, 0) = R(1, 1) = s2;
       break;
     case SensorKind::kStereo:
-      R.diagonal().setConstant(s2);
+      R = StereoMeasurementCovariance(pixel_sigma, disparity_sigma);
       break;
     case SensorKind::kRgbd: {
       const double sd = depth_noise.Sigma(z.z());

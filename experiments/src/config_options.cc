@@ -333,6 +333,12 @@ void BindStereoMatcherOptions(Binder& b, StereoMatcherOptions* o) {
   b.Field("search_radius_px", &o->search_radius_px);
   b.Field("pixel_sigma_px", &o->pixel_sigma_px);
   b.Field("octave_scale_factor", &o->octave_scale_factor);
+  b.Enum("noise_model", &o->noise_model, ToString, StereoNoiseModelFromString,
+         {StereoNoiseModel::kSharedKeypoint, StereoNoiseModel::kIndependent},
+         "how the errors of (uL, uR, v) relate: shared_keypoint (uR found from the left keypoint "
+         "by the sub-pixel search) or independent (two keypoints)");
+  b.Field("disparity_sigma_px", &o->disparity_sigma_px,
+          "std of the sub-pixel disparity, px (noise_model shared_keypoint)");
   b.Field("disparity_offset_px", &o->disparity_offset_px,
           "added to every disparity (cx_right - cx_left); self_calibration.frames estimates it");
   b.CheckValid(o);

@@ -44,6 +44,7 @@ bool FastSlamLoopClosureOptions::IsValid(std::string* error) const {
   if (min_aligned < 3) return fail("loop_closure.min_aligned must be >= 3");
   if (!(min_std_m > 0) || !(min_std_rad > 0))
     return fail("loop_closure.min_std_m and min_std_rad must be > 0");
+  if (!(max_std_m >= min_std_m)) return fail("loop_closure.max_std_m must be >= min_std_m");
   return true;
 }
 
@@ -125,7 +126,9 @@ PoseSample LoopClosureProposal::Sample(const ParticleView& view, CounterRng& rng
       const auto result = RunRansac(estimator, ro);
       if (result.report.success &&
           static_cast<int>(result.best().inliers.size()) >= options_.min_aligned &&
-          result.best().covariance.rows() == 6) {
+          result.best().covariance.rows() == 6 &&
+          result.best().covariance.topLeftCorner<3, 3>().trace() <=
+              3 * options_.max_std_m * options_.max_std_m) {
         Vector6d floor;
         floor << Eigen::Vector3d::Constant(options_.min_std_m),
             Eigen::Vector3d::Constant(options_.min_std_rad);

@@ -174,6 +174,7 @@ FrameMeasurements Frontend::Process(const Frame& frame) {
   m.sensor = options_.sensor;
   m.imu = frame.imu;
   m.pixel_sigma = options_.pixel_sigma;
+  if (options_.sensor == SensorKind::kStereo) m.disparity_sigma = options_.stereo.DisparitySigma();
   FrameReport report;
   report.frame_index = m.frame_index;
   ++stats_.frames;

@@ -14,6 +14,21 @@
 
 namespace rsslam {
 
+const char* ToString(StereoNoiseModel model) {
+  switch (model) {
+    case StereoNoiseModel::kSharedKeypoint: return "shared_keypoint";
+    case StereoNoiseModel::kIndependent: return "independent";
+  }
+  return "?";
+}
+
+StereoNoiseModel StereoNoiseModelFromString(const std::string& name) {
+  for (StereoNoiseModel m : {StereoNoiseModel::kSharedKeypoint, StereoNoiseModel::kIndependent})
+    if (name == ToString(m)) return m;
+  throw std::invalid_argument("unknown stereo noise model '" + name +
+                              "' (known: shared_keypoint, independent)");
+}
+
 bool StereoMatcherOptions::IsValid(std::string* error) const {
   auto fail = [&](const char* msg) {
     if (error) *error = msg;
@@ -31,7 +46,16 @@ bool StereoMatcherOptions::IsValid(std::string* error) const {
   if (!(pixel_sigma_px > 0)) return fail("stereo.pixel_sigma_px must be > 0");
   if (!(octave_scale_factor >= 1)) return fail("stereo.octave_scale_factor must be >= 1");
   if (!std::isfinite(disparity_offset_px)) return fail("stereo.disparity_offset_px must be finite");
+  if (!(disparity_sigma_px > 0) || !std::isfinite(disparity_sigma_px))
+    return fail("stereo.disparity_sigma_px must be > 0");
+  if (noise_model == StereoNoiseModel::kSharedKeypoint && !subpixel)
+    return fail("stereo.noise_model shared_keypoint needs stereo.subpixel (without the sub-pixel "
+                "search the right column is the right keypoint's own: use independent)");
   return true;
+}
+
+double StereoMatcherOptions::DisparitySigma() const {
+  return noise_model == StereoNoiseModel::kSharedKeypoint ? disparity_sigma_px : Feature::kNone;
 }
 
 double StereoMatcher::OctaveScale(const cv::KeyPoint& kp, bool binary) const {
@@ -209,7 +233,7 @@ int StereoMatcher::Triangulate(const std::vector<StereoMatch>& matches, const Fe
     const double sigma = options_.pixel_sigma_px * std::pow(options_.octave_scale_factor, octave);
     f.u_right = u_right;
     f.p_c = p;
-    f.cov_p_c = sigma * sigma * J * J.transpose();
+    f.cov_p_c = J * StereoMeasurementCovariance(sigma, options_.DisparitySigma()) * J.transpose();
     ++n;
   }
   return n;

@@ -223,7 +223,7 @@ struct PoseTerms {
 };
 
 template <int D>
-PoseTerms<D> TermsAt(const SensorModel& sensor, double pixel_sigma, const PoseMeasurement& m,
+PoseTerms<D> TermsAt(const SensorModel& sensor, const FrameMeasurements& frame, const PoseMeasurement& m,
                      const SE3& T, bool want_pose_jacobian) {
   PoseTerms<D> t;
   std::optional<Landmark> at_z;  // only for an epipolar term
@@ -239,7 +239,8 @@ PoseTerms<D> TermsAt(const SensorModel& sensor, double pixel_sigma, const PoseMe
   const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
   t.r = (m.z - pred.z).head<D>();
   if (want_pose_jacobian) t.H = pred.H_pose.topRows<D>();
-  const Eigen::Matrix<double, D, D> R = sensor.Noise(m.z, pixel_sigma).topLeftCorner<D, D>();
+  const Eigen::Matrix<double, D, D> R =
+      sensor.Noise(m.z, frame.pixel_sigma, frame.disparity_sigma).topLeftCorner<D, D>();
   if constexpr (D == 2) {
     if (m.epipolar) {
       Eigen::Matrix3d P = l->P;
@@ -268,13 +269,13 @@ PoseTerms<D> TermsAt(const SensorModel& sensor, double pixel_sigma, const PoseMe
 // H^T Q^-1 H to *A and H^T Q^-1 r to *b for every measurement inside the
 // gate; returns how many were.
 template <int D>
-int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
+int AddPoseTerms(const SensorModel& sensor, const FrameMeasurements& frame,
                  const std::vector<PoseMeasurement>& measurements, const SE3& T_k,
                  const Matrix6d& Sigma, double gate, double gate_1dof, Matrix6d* A, Vector6d* b) {
   using MatD = Eigen::Matrix<double, D, D>;
   int used = 0;
   for (const PoseMeasurement& m : measurements) {
-    const PoseTerms<D> t = TermsAt<D>(sensor, pixel_sigma, m, T_k, /*want_pose_jacobian=*/true);
+    const PoseTerms<D> t = TermsAt<D>(sensor, frame, m, T_k, /*want_pose_jacobian=*/true);
     if (!t.valid) continue;
     const Eigen::Matrix<double, D, 6>& H = t.H;
     const MatD& Q = t.Q;
@@ -299,13 +300,13 @@ int AddPoseTerms(const SensorModel& sensor, double pixel_sigma,
 // capped at the gate as in FastSLAM's weights; a landmark behind the camera
 // at T (no prediction) costs the cap alone.
 template <int D>
-double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
+double RobustLogLikelihood(const SensorModel& sensor, const FrameMeasurements& frame,
                            const std::vector<PoseMeasurement>& measurements, const SE3& T, double gate,
                            double gate_1dof) {
   using MatD = Eigen::Matrix<double, D, D>;
   double sum = 0;
   for (const PoseMeasurement& m : measurements) {
-    const PoseTerms<D> t = TermsAt<D>(sensor, pixel_sigma, m, T, /*want_pose_jacobian=*/false);
+    const PoseTerms<D> t = TermsAt<D>(sensor, frame, m, T, /*want_pose_jacobian=*/false);
     const double cap = D == 2 && m.epipolar ? gate_1dof : gate;
     if (!t.valid) {
       sum -= 0.5 * cap;
@@ -329,7 +330,7 @@ double RobustLogLikelihood(const SensorModel& sensor, double pixel_sigma,
 // measurements and the wrong group won (ATE Sim3 5.3 m against 2.1).
 template <int D>
 size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& particle,
-                              const SensorModel& sensor, double pixel_sigma,
+                              const SensorModel& sensor, const FrameMeasurements& frame,
                               const std::vector<PoseMeasurement>& measurements, double gate,
                               double gate_1dof) {
   if (q.size() == 1) return 0;
@@ -359,7 +360,7 @@ size_t LinearisationComponent(const SE3GaussianMixture& q, const Particle& parti
   double best_score = -std::numeric_limits<double>::infinity();
   for (size_t g = 0; g < firsts.size(); ++g) {
     const double score = std::log(mass[g]) +
-                         RobustLogLikelihood<D>(sensor, pixel_sigma, measurements, q.mean(firsts[g]), gate,
+                         RobustLogLikelihood<D>(sensor, frame, measurements, q.mean(firsts[g]), gate,
                                                 gate_1dof);
     if (score > best_score) {
       best = firsts[g];
@@ -395,9 +396,9 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
   }
   // Gauss-Newton on one component r, in its tangent: T = T_r Exp(delta).
   const double gate_1dof = options.gate_chi2_1dof;
-  const size_t r = dim == 2 ? LinearisationComponent<2>(prior, particle, sensor, frame.pixel_sigma, measurements,
+  const size_t r = dim == 2 ? LinearisationComponent<2>(prior, particle, sensor, frame, measurements,
                                                         gate, gate_1dof)
-                            : LinearisationComponent<3>(prior, particle, sensor, frame.pixel_sigma, measurements,
+                            : LinearisationComponent<3>(prior, particle, sensor, frame, measurements,
                                                         gate, gate_1dof);
   const SE3& T_r = prior.mean(r);
   const Matrix6d prior_info = prior.covariance(r).inverse();
@@ -412,9 +413,8 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
     const SE3 T_k = T_r * SE3::Exp(delta);
     A_m.setZero();
     b_m.setZero();
-    const double s = frame.pixel_sigma;
-    used = dim == 2 ? AddPoseTerms<2>(sensor, s, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m)
-                    : AddPoseTerms<3>(sensor, s, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m);
+    used = dim == 2 ? AddPoseTerms<2>(sensor, frame, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m)
+                    : AddPoseTerms<3>(sensor, frame, measurements, T_k, Sigma, gate, gate_1dof, &A_m, &b_m);
     if (used < options.min_measurements) break;
     delta_lin = delta;
     Eigen::LDLT<Matrix6d> A_ldlt(prior_info + A_m);

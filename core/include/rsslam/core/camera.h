@@ -51,6 +51,19 @@ struct StereoRig {
   Eigen::Vector3d Triangulate(const Eigen::Vector3d& z, Eigen::Matrix3d* J = nullptr) const;
 };
 
+// Covariance of a stereo measurement z = (uL, uR, v), px^2.
+//  - disparity_sigma NaN: uL, uR and v independent, pixel_sigma each (two
+//    keypoints detected on their own; the feature-level simulator's model).
+//  - finite: the right column is the left keypoint's column minus a
+//    disparity found by a patch search (stereo_matcher.h, sub-pixel): uL and
+//    v carry the keypoint's error, uR the same column error plus the
+//    disparity's own, so cov(uL, uR) = pixel_sigma^2 and var(uL - uR) =
+//    disparity_sigma^2. On the rendered streets the disparity's error is
+//    0.075-0.10 px (robust std) and on KITTI at most 0.14 px, where the
+//    independent model with the frontend's 1 px puts 1.4 px on it
+//    (tests/stereo_frontend_test.cc, DisparityErrorIsAFractionOf...).
+Eigen::Matrix3d StereoMeasurementCovariance(double pixel_sigma, double disparity_sigma);
+
 // Depth noise growing with z squared (Khoshelham & Elberink 2012 for the
 // Kinect): sigma_z = sigma_0 + k_quadratic z^2, in metres.
 struct DepthNoiseModel {

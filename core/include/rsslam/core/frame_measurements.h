@@ -58,6 +58,10 @@ struct FrameMeasurements {
   std::vector<Feature> features;
   std::vector<ImuSample> imu;  // samples in (previous frame, this frame]
   double pixel_sigma = 1.0;    // px, image measurement noise assumed by the frontend
+  // Stereo: the disparity's own noise (px) when the right column was found
+  // from the left keypoint (camera.h StereoMeasurementCovariance); NaN: the
+  // right column's error is independent of the left's (pixel_sigma).
+  double disparity_sigma = Feature::kNone;
   bool skipped = false;        // optical-flow gate: too little motion, nothing measured
   StageTimings timings;
 };

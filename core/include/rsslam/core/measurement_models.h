@@ -41,8 +41,10 @@ struct SensorModel {
   // (a stereo feature without u_right, an RGB-D feature without depth).
   bool MeasurementOf(const Feature& feature, Eigen::Vector3d* z) const;
   // Measurement noise covariance R for measurement z (RGB-D depth noise grows
-  // with the depth, camera.h DepthNoiseModel).
-  Eigen::Matrix3d Noise(const Eigen::Vector3d& z, double pixel_sigma) const;
+  // with the depth, camera.h DepthNoiseModel; stereo: camera.h
+  // StereoMeasurementCovariance, disparity_sigma as FrameMeasurements has it).
+  Eigen::Matrix3d Noise(const Eigen::Vector3d& z, double pixel_sigma,
+                        double disparity_sigma = Feature::kNone) const;
   // z of a point p_c in the camera frame (z > 0) and J = dz/dp_c (rows beyond
   // Dim() are zero).
   Eigen::Vector3d ProjectPoint(const Eigen::Vector3d& p_c, Eigen::Matrix3d* J = nullptr) const;

@@ -67,6 +67,11 @@ struct FastSlamLoopClosureOptions {
   int min_aligned = 8;
   // Floor of the sampled pose's std per axis: m (translation), rad (rotation).
   double min_std_m = 0.002, min_std_rad = 0.0005;
+  // An alignment whose position std (RMS over the axes) exceeds this is not
+  // sampled from: the pose is left to the inner proposal (the loop still
+  // re-associates). A handful of anchors at one depth can give a std of
+  // 0.3-0.6 m, and every particle drawn from it jumps by that much.
+  double max_std_m = 0.05;
 
   // The loop detector's verification RANSAC, with fewer iterations: it runs
   // once per particle on inliers that verification already found.

@@ -5,7 +5,9 @@
 // along the left feature's row (as in ORB-SLAM2's stereo matching) and an
 // equiangular fit through the minimum (ORB-SLAM2 fits a parabola, which
 // pixel-locks a SAD cost; see Refine), then triangulated with
-// StereoRig::Triangulate and its Jacobian: cov(p_c) = J diag(s_uL^2, s_uR^2, s_v^2) J^T.
+// StereoRig::Triangulate and its Jacobian: cov(p_c) = J Sigma_z J^T, Sigma_z
+// the covariance of (uL, uR, v) under noise_model (camera.h
+// StereoMeasurementCovariance).
 #pragma once
 
 #include <string>
@@ -19,6 +21,16 @@
 
 namespace rsslam {
 
+// How the errors of a match's (uL, uR, v) relate (camera.h
+// StereoMeasurementCovariance): with the sub-pixel search the right column
+// is the left keypoint's minus the disparity, so it shares the keypoint's
+// error (shared_keypoint); without it the right column is the right
+// keypoint's own (independent), and the disparity's noise is that of two
+// keypoints.
+enum class StereoNoiseModel { kSharedKeypoint, kIndependent };
+const char* ToString(StereoNoiseModel model);
+StereoNoiseModel StereoNoiseModelFromString(const std::string& name);  // throws std::invalid_argument
+
 struct StereoMatcherOptions {
   // Right candidates within +- this many rows (at octave 0; an ORB keypoint
   // of octave o gets scale_factor^o of it, and so does search_radius_px).
@@ -31,10 +43,21 @@ struct StereoMatcherOptions {
   bool subpixel = true;
   int patch_radius_px = 5;         // SAD window (2r+1)^2
   int search_radius_px = 3;        // integer shifts tried around the matched column
-  // Measurement noise of (uL, uR, v) at octave 0 (px); an ORB keypoint of
-  // octave o has scale_factor^o of it (SIFT: octave 0 assumed).
+  // A keypoint's position noise at octave 0 (px), on uL and v and, under
+  // either noise model, on uR too; an ORB keypoint of octave o has
+  // scale_factor^o of it (SIFT: octave 0 assumed).
   double pixel_sigma_px = 1.0;
   double octave_scale_factor = 1.2;
+  StereoNoiseModel noise_model = StereoNoiseModel::kSharedKeypoint;
+  // shared_keypoint: the std of the sub-pixel disparity, px, at every octave
+  // (the patch search runs at full resolution). Measured against the true
+  // depth on the rendered streets: 0.075-0.10 px (StereoFrontendSim,
+  // DisparityErrorIsAFractionOfTheKeypointError); KITTI 01 / 06 against the
+  // ground-truth motion: at most 0.14 px (StereoFrontendKitti, same test).
+  double disparity_sigma_px = 0.15;
+  // disparity_sigma_px under noise_model, NaN for independent: what
+  // FrameMeasurements::disparity_sigma carries.
+  double DisparitySigma() const;
   // Added to every disparity before triangulation: the right camera's
   // rectified principal point lies this many px right of the calibration's
   // (Middlebury's doffs). Feature::u_right is the corrected column, so every
