@@ -183,6 +183,16 @@ TEST(LoopClosureProposal, AnImpreciseAlignmentLeavesThePoseToTheInnerProposal) {
     if (depth_scale > 1) EXPECT_LT(from_elsewhere, 1e-12);
     else EXPECT_GT(from_elsewhere, 1.0);
   }
+  // The far alignment itself succeeds: without the gate it is sampled.
+  FastSlamLoopClosureOptions ungated = o;
+  ungated.max_std_m = 100;
+  Scene far = MakeScene(10, 0.3, 0.0, 10.0);
+  LoopClosureProposal proposal(std::make_shared<FixedProposal>(elsewhere), Rig(), ungated);
+  proposal.SetAnchors(far.anchors);
+  proposal.Prepare(ContextFor(far.frame));
+  CounterRng rng(3, 1, 0, RngStream::kProposal);
+  EXPECT_GT((proposal.Sample({0, &far.particle}, rng).T_w_c.translation() - elsewhere.translation()).norm(),
+            1.0);
   o.max_std_m = 0.001;  // below min_std_m
   std::string error;
   EXPECT_FALSE(o.IsValid(&error));

@@ -490,6 +490,38 @@ TEST(FastSlam, ReassociateMapsANewTrackToAnOldLandmark) {
   EXPECT_GT(slam->BestMap().Find(old_id)->num_observed, observed_before);
 }
 
+// The frame's disparity_sigma is the noise of the landmark updates
+// (SensorModel::Noise): a precise disparity shrinks the landmarks'
+// covariances far more than the independent model's 1.4 px, and changes
+// the particles' weights. The frames before are the same for both filters.
+TEST(FastSlam, TheFramesDisparitySigmaIsTheStereoUpdatesNoise) {
+  Scenario sc = MakeStereoScenario(6, 0.0, 60, 7);
+  const auto independent = StereoSlamAfter(sc, 4, 2);
+  const auto shared = StereoSlamAfter(sc, 4, 2);
+  FrameMeasurements f = sc.sim->Frame(2);
+  ASSERT_TRUE(std::isnan(f.disparity_sigma));  // the feature-level simulator's model
+  const StepSummary a_step = independent->Step(f);
+  f.disparity_sigma = 0.1;
+  const StepSummary b_step = shared->Step(f);
+  int compared = 0, smaller = 0, halved = 0;
+  for (const Feature& feat : f.features) {
+    const Landmark* a = independent->BestMap().Find(feat.track_id);
+    const Landmark* b = shared->BestMap().Find(feat.track_id);
+    // Updated by this frame in both (a precise disparity gates more of the
+    // simulator's 1.4 px disparity errors).
+    if (!a || !b || a->num_observed < 2 || a->num_observed != b->num_observed ||
+        a->last_observed_frame != f.frame_index || b->last_observed_frame != f.frame_index)
+      continue;
+    ++compared;
+    smaller += b->P.trace() < a->P.trace();
+    halved += b->P.trace() < 0.5 * a->P.trace();
+  }
+  ASSERT_GT(compared, 10);
+  EXPECT_EQ(smaller, compared);
+  EXPECT_GT(halved, 0.8 * compared);
+  EXPECT_NE(a_step.ess, b_step.ess);
+}
+
 // Two features updating one landmark in a frame (a loop-closure alias next to
 // the old track): the second update sees the first, as one at a time.
 TEST(FastSlam, TwoFeaturesOfOneLandmarkInAFrameBothUpdateIt) {

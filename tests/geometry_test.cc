@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include "rsslam/core/camera.h"
@@ -196,11 +197,10 @@ TEST(StereoRig, ProjectTriangulateAndJacobians) {
   EXPECT_FALSE(bad.IsValid(&error));
 }
 
-// The stereo noise models against samples drawn the way each describes:
-// shared_keypoint, uR = uL - (d + n_d) with uL, v the keypoint's noisy
-// position; independent, three draws. The sample covariances match; under
-// the shared model the triangulated depth's std is the disparity's alone,
-// times Z / d.
+// The shared-keypoint noise model against samples drawn the way it
+// describes, uR = uL - (d + n_d) with uL, v the keypoint's noisy position:
+// the sample covariance matches, and the triangulated depth's std is the
+// disparity's alone, times Z / d. NaN gives the independent model.
 TEST(StereoRig, MeasurementCovarianceMatchesTheNoiseItDescribes) {
   const StereoRig rig{TestCamera(), 0.537};
   const Eigen::Vector3d p(-2.0, 0.7, 25.0);
@@ -209,15 +209,13 @@ TEST(StereoRig, MeasurementCovarianceMatchesTheNoiseItDescribes) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n01(0, 1);
   const int n = 200000;
-  Eigen::Matrix3d shared = Eigen::Matrix3d::Zero(), independent = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d shared = Eigen::Matrix3d::Zero();
   std::vector<double> depth;
   for (int i = 0; i < n; ++i) {
     const double du = sk * n01(rng), dv = sk * n01(rng), dd = sd * n01(rng);
     const Eigen::Vector3d e(du, du - dd, dv);  // uR = (uL + du) - (d + dd)
     shared += e * e.transpose() / n;
     depth.push_back(rig.Triangulate(z0 + e).z());
-    const Eigen::Vector3d f(sk * n01(rng), sk * n01(rng), sk * n01(rng));
-    independent += f * f.transpose() / n;
   }
   const Eigen::Matrix3d R = StereoMeasurementCovariance(sk, sd);
   EXPECT_LT((shared - R).norm(), 0.01 * R.norm());
@@ -225,7 +223,8 @@ TEST(StereoRig, MeasurementCovarianceMatchesTheNoiseItDescribes) {
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(R).eigenvalues().minCoeff(), 0);
   const Eigen::Matrix3d I = StereoMeasurementCovariance(sk, std::nan(""));
   EXPECT_LT((I - sk * sk * Eigen::Matrix3d::Identity()).norm(), 1e-15);
-  EXPECT_LT((independent - I).norm(), 0.01 * I.norm());
+  EXPECT_THROW(StereoMeasurementCovariance(sk, 0.0), std::invalid_argument);
+  EXPECT_THROW(StereoMeasurementCovariance(0.0, sd), std::invalid_argument);
   Eigen::Matrix3d Jt;
   rig.Triangulate(z0, &Jt);
   const double var_z = (Jt * R * Jt.transpose())(2, 2);

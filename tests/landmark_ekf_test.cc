@@ -32,7 +32,7 @@ TEST(LandmarkEkf, UpdateReducesCovarianceAndMovesTowardsTheMeasurement) {
   const Eigen::Matrix3d P0 = l.P;
   const Eigen::Vector3d z = sensor.ProjectPoint(p_true);
   const Prediction pred = Predict(sensor, l, T);
-  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0));
+  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0, Feature::kNone));
   ASSERT_TRUE(r.updated);
   EXPECT_LT((l.x - p_true).norm(), (P0.diagonal().cwiseSqrt()).norm());
   EXPECT_LT((l.x - p_true).norm(), Eigen::Vector3d(0.05, 0.02, -0.3).norm());
@@ -49,7 +49,7 @@ TEST(LandmarkEkf, JosephFormEqualsTheStandardFormInExactArithmetic) {
   l.P << 0.04, 0.001, 0.002, 0.001, 0.05, -0.003, 0.002, -0.003, 0.3;
   const SensorModel sensor = Stereo();
   const Prediction pred = Predict(sensor, l, SE3());
-  const Eigen::Matrix3d R = sensor.Noise(pred.z, 1.5);
+  const Eigen::Matrix3d R = sensor.Noise(pred.z, 1.5, Feature::kNone);
   const Eigen::Matrix3d H = pred.H_landmark;
   const Eigen::Matrix3d S = H * l.P * H.transpose() + R;
   const Eigen::Matrix3d K = l.P * H.transpose() * S.inverse();
@@ -174,7 +174,7 @@ TEST(LandmarkEkf, GateRejectsOutliersWithoutChangingTheState) {
   const SensorModel sensor = Stereo();
   const Prediction pred = Predict(sensor, l, SE3());
   const Eigen::Vector3d z = pred.z + Eigen::Vector3d(80, 80, -60);
-  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0), 16.27);
+  const EkfUpdateResult r = UpdateLandmark(&l, 3, z, pred.z, pred.H_landmark, sensor.Noise(z, 1.0, Feature::kNone), 16.27);
   EXPECT_TRUE(r.valid);
   EXPECT_FALSE(r.updated);
   EXPECT_GT(r.mahalanobis2, 16.27);
@@ -214,7 +214,7 @@ TEST_P(LongRun, CovarianceStaysSymmetricPositiveDefinite) {
     z.x() += sigma * rng.Normal();
     z.y() += sigma * rng.Normal();
     if (sensor.kind != SensorKind::kMono) z.z() += (sensor.kind == SensorKind::kRgbd ? 0.005 : sigma) * rng.Normal();
-    const EkfUpdateResult r = UpdateLandmark(&l, sensor.Dim(), z, pred.z, pred.H_landmark, sensor.Noise(z, sigma));
+    const EkfUpdateResult r = UpdateLandmark(&l, sensor.Dim(), z, pred.z, pred.H_landmark, sensor.Noise(z, sigma, Feature::kNone));
     updates += r.updated;
     ASSERT_TRUE(IsSymmetricPositiveDefinite(l.P)) << "update " << k << "\n" << l.P;
     // Exactly symmetric: the update symmetrises.
@@ -301,7 +301,7 @@ TEST(InverseDepthFromPoint, FarStereoPointIsConsistentInInverseDepthNotInXyz) {
     if (!(z.x() - z.y() > 0.5)) continue;
     Eigen::Matrix3d J;
     const Eigen::Vector3d p = rig.Triangulate(z, &J);
-    const Eigen::Matrix3d cov = J * sensor.Noise(z, sigma) * J.transpose();
+    const Eigen::Matrix3d cov = J * sensor.Noise(z, sigma, Feature::kNone) * J.transpose();
     const Landmark xyz = MakeXyzLandmark(T, p, cov);
     const Landmark id = MakeInverseDepthLandmarkFromPoint(T, p, cov);
     const Landmark truth = MakeInverseDepthLandmarkFromPoint(T, p_true, cov);
@@ -325,10 +325,10 @@ TEST(InverseDepthFromPoint, FarStereoPointIsConsistentInInverseDepthNotInXyz) {
   // (disparity 68 px: 2% relative depth std).
   Eigen::Matrix3d J;
   rig.Triangulate(z_true, &J);
-  EXPECT_GT(LinearityIndexOfPoint(p_true, J * sensor.Noise(z_true, sigma) * J.transpose()), 0.1);
+  EXPECT_GT(LinearityIndexOfPoint(p_true, J * sensor.Noise(z_true, sigma, Feature::kNone) * J.transpose()), 0.1);
   const Eigen::Vector3d near(0.1, 0.05, 0.8), z_near = rig.Project(near);
   rig.Triangulate(z_near, &J);
-  EXPECT_LT(LinearityIndexOfPoint(near, J * sensor.Noise(z_near, sigma) * J.transpose()), 0.1);
+  EXPECT_LT(LinearityIndexOfPoint(near, J * sensor.Noise(z_near, sigma, Feature::kNone) * J.transpose()), 0.1);
 }
 
 }  // namespace

@@ -114,9 +114,9 @@ TEST(MeasurementModels, StereoNoiseFollowsTheFramesDisparitySigma) {
   const Eigen::Vector3d z(300, 290, 200);
   const SensorModel stereo = MakeSensor(SensorKind::kStereo);
   EXPECT_EQ(stereo.Noise(z, 1.5, 0.1), StereoMeasurementCovariance(1.5, 0.1));
-  EXPECT_EQ(stereo.Noise(z, 1.5), (2.25 * Eigen::Matrix3d::Identity()).eval());
-  EXPECT_EQ(MakeSensor(SensorKind::kMono).Noise(z, 1.5, 0.1), MakeSensor(SensorKind::kMono).Noise(z, 1.5));
-  EXPECT_EQ(MakeSensor(SensorKind::kRgbd).Noise(z, 1.5, 0.1), MakeSensor(SensorKind::kRgbd).Noise(z, 1.5));
+  EXPECT_EQ(stereo.Noise(z, 1.5, Feature::kNone), (2.25 * Eigen::Matrix3d::Identity()).eval());
+  for (SensorKind kind : {SensorKind::kMono, SensorKind::kRgbd})
+    EXPECT_EQ(MakeSensor(kind).Noise(z, 1.5, 0.1), MakeSensor(kind).Noise(z, 1.5, Feature::kNone));
 }
 
 TEST(MeasurementModels, PredictedVisibleEqualsThePredictionsFlag) {

@@ -419,8 +419,9 @@ TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
 
 // The same between-frames check on KITTI, with the ground-truth motion
 // (whose own error adds to both residuals): 01 and 06 give 0.21 and 0.19 px
-// for the disparity against 0.67 and 0.78 px for v, so at most 0.14 px a
-// frame for the disparity (StereoMatcherOptions::disparity_sigma_px).
+// for the disparity against 0.67 and 0.78 px for v, two frames' errors each:
+// 0.15 and 0.14 px a frame for the disparity
+// (StereoMatcherOptions::disparity_sigma_px).
 TEST(StereoFrontendKitti, DisparityErrorIsAFractionOfTheKeypointError) {
   RSSLAM_REQUIRE_SHARED_DATA(root, "kitti_odometry");
   for (const std::string seq : {"01", "06"}) {

@@ -1,6 +1,7 @@
 #include "rsslam/core/camera.h"
 
 #include <cmath>
+#include <stdexcept>
 
 namespace rsslam {
 
@@ -91,6 +92,10 @@ Eigen::Vector3d StereoRig::Triangulate(const Eigen::Vector3d& z, Eigen::Matrix3d
 }
 
 Eigen::Matrix3d StereoMeasurementCovariance(double pixel_sigma, double disparity_sigma) {
+  if (!(pixel_sigma > 0 && std::isfinite(pixel_sigma)) ||
+      !(std::isnan(disparity_sigma) || (disparity_sigma > 0 && std::isfinite(disparity_sigma))))
+    throw std::invalid_argument("StereoMeasurementCovariance: pixel_sigma must be positive and "
+                                "disparity_sigma NaN or positive");
   const double s2 = pixel_sigma * pixel_sigma;
   if (std::isnan(disparity_sigma)) return s2 * Eigen::Matrix3d::Identity();
   Eigen::Matrix3d R;

@@ -208,9 +208,9 @@ void BindFastSlamLoopClosureConfig(Binder& b, FastSlamLoopClosureConfig* l) {
             "relocalise: stereo 3-point RANSAC against each particle's old landmarks");
   b.Field("min_aligned", &l->options.min_aligned, "relocalise: inliers it needs");
   b.Field("min_std_m", &l->options.min_std_m, "relocalise: floor of the sampled position std");
+  b.Field("min_std_rad", &l->options.min_std_rad, "relocalise: floor of the rotation std");
   b.Field("max_std_m", &l->options.max_std_m,
           "relocalise: a less precise alignment (position std, m) leaves the pose to the proposal");
-  b.Field("min_std_rad", &l->options.min_std_rad, "relocalise: floor of the rotation std");
   b.Section("detector", &l->options.detector, BindLoopDetectorOptions);
   b.Check([l](std::string* error) {
     if (!l->options.IsValid(error)) return false;

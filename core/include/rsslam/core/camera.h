@@ -58,10 +58,11 @@ struct StereoRig {
 //    disparity found by a patch search (stereo_matcher.h, sub-pixel): uL and
 //    v carry the keypoint's error, uR the same column error plus the
 //    disparity's own, so cov(uL, uR) = pixel_sigma^2 and var(uL - uR) =
-//    disparity_sigma^2. On the rendered streets the disparity's error is
-//    0.075-0.10 px (robust std) and on KITTI at most 0.14 px, where the
-//    independent model with the frontend's 1 px puts 1.4 px on it
-//    (tests/stereo_frontend_test.cc, DisparityErrorIsAFractionOf...).
+//    disparity_sigma^2. The search measures the disparity ten times more
+//    precisely than a keypoint is placed (stereo_matcher.h,
+//    disparity_sigma_px, for the measurements).
+// Throws std::invalid_argument unless pixel_sigma > 0 and disparity_sigma is
+// NaN or positive and finite.
 Eigen::Matrix3d StereoMeasurementCovariance(double pixel_sigma, double disparity_sigma);
 
 // Depth noise growing with z squared (Khoshelham & Elberink 2012 for the

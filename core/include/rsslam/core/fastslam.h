@@ -90,7 +90,10 @@ struct FastSlamOptions {
   // points: Paz, Pinies, Tardos, Neira, T-RO 2008). Off by default: on the
   // feature-level simulation (Gaussian pixel noise) it lowers FastSLAM 2.0's
   // ATE from 0.086 to 0.028 m, but on rendered stereo (the demo street, 5
-  // seeds) the median ATE rises from 0.144 to 0.179 m.
+  // seeds) the median ATE rises from 0.144 to 0.179 m (both measured with
+  // the independent stereo noise; under shared_keypoint, whose depths are
+  // far more certain, a KITTI point reaches the threshold only beyond about
+  // 60 m instead of 7 m).
   bool far_points_inverse_depth = false;
 
   // Constant-velocity motion prior for the `importance` weighting (used when

@@ -42,9 +42,10 @@ struct SensorModel {
   bool MeasurementOf(const Feature& feature, Eigen::Vector3d* z) const;
   // Measurement noise covariance R for measurement z (RGB-D depth noise grows
   // with the depth, camera.h DepthNoiseModel; stereo: camera.h
-  // StereoMeasurementCovariance, disparity_sigma as FrameMeasurements has it).
+  // StereoMeasurementCovariance, disparity_sigma as FrameMeasurements has it;
+  // no default, so that no caller drops the frame's model by omission).
   Eigen::Matrix3d Noise(const Eigen::Vector3d& z, double pixel_sigma,
-                        double disparity_sigma = Feature::kNone) const;
+                        double disparity_sigma) const;
   // z of a point p_c in the camera frame (z > 0) and J = dz/dp_c (rows beyond
   // Dim() are zero).
   Eigen::Vector3d ProjectPoint(const Eigen::Vector3d& p_c, Eigen::Matrix3d* J = nullptr) const;

@@ -69,8 +69,10 @@ struct FastSlamLoopClosureOptions {
   double min_std_m = 0.002, min_std_rad = 0.0005;
   // An alignment whose position std (RMS over the axes) exceeds this is not
   // sampled from: the pose is left to the inner proposal (the loop still
-  // re-associates). A handful of anchors at one depth can give a std of
-  // 0.3-0.6 m, and every particle drawn from it jumps by that much.
+  // re-associates). 11-19 anchors gave a std of 0.2-0.6 m in rendered
+  // rooms, and every particle drawn from it jumps by about that much. The
+  // std is the alignment's own: alignment.sigma_px on each of (uL, uR, v),
+  // independent, and the landmarks taken as exact.
   double max_std_m = 0.05;
 
   // The loop detector's verification RANSAC, with fewer iterations: it runs

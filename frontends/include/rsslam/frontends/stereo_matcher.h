@@ -50,10 +50,15 @@ struct StereoMatcherOptions {
   double octave_scale_factor = 1.2;
   StereoNoiseModel noise_model = StereoNoiseModel::kSharedKeypoint;
   // shared_keypoint: the std of the sub-pixel disparity, px, at every octave
-  // (the patch search runs at full resolution). Measured against the true
-  // depth on the rendered streets: 0.075-0.10 px (StereoFrontendSim,
-  // DisparityErrorIsAFractionOfTheKeypointError); KITTI 01 / 06 against the
-  // ground-truth motion: at most 0.14 px (StereoFrontendKitti, same test).
+  // (the patch search runs at full resolution). Measured
+  // (DisparityErrorIsAFractionOfTheKeypointError in
+  // tests/stereo_frontend_test.cc): against the true depth on the rendered
+  // street, 0.10 px (0.075 on the demo's street); on KITTI 01 / 06, from
+  // tracked points' frame-to-frame residuals under the ground-truth motion,
+  // 0.15 / 0.14 px a frame (the ground truth's error included), where the
+  // keypoint's row is off by 0.48 / 0.55 px. The self-calibrated disparity
+  // offset's own std (0.06-0.10 px on KITTI) is not in it: the offset is
+  // shared by every point.
   double disparity_sigma_px = 0.15;
   // disparity_sigma_px under noise_model, NaN for independent: what
   // FrameMeasurements::disparity_sigma carries.
