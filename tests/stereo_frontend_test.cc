@@ -366,9 +366,10 @@ PairResiduals TrackedPairResiduals(Frontend* frontend, const StereoRig& rig, siz
 // Why the stereo noise model is shared_keypoint (camera.h
 // StereoMeasurementCovariance): the sub-pixel search measures the
 // disparity far more precisely than a keypoint's position. On the rendered
-// street, against the true depth, the disparity is unbiased to 0.01 px with
-// a 0.075 px std (the independent model assumed 1.4 px); between frames,
-// the disparity's residual is a small fraction of the keypoint's.
+// street, against the true depth, the disparity is unbiased to 0.005 px
+// with a 0.10 px std (the independent model assumed 1.4 px); between
+// frames, the disparity's residual (0.07 px) is an eighth of the
+// keypoint's row (0.56 px).
 TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
   const Simulation sim(StreetStereo("smooth", 20));
   const DatasetCalibration calib = StereoCalibration(sim);

@@ -223,8 +223,8 @@ struct PoseTerms {
 };
 
 template <int D>
-PoseTerms<D> TermsAt(const SensorModel& sensor, const FrameMeasurements& frame, const PoseMeasurement& m,
-                     const SE3& T, bool want_pose_jacobian) {
+PoseTerms<D> TermsAt(const SensorModel& sensor, const FrameMeasurements& frame,
+                     const PoseMeasurement& m, const SE3& T, bool want_pose_jacobian) {
   PoseTerms<D> t;
   std::optional<Landmark> at_z;  // only for an epipolar term
   const Landmark* l = m.landmark;

@@ -58,7 +58,7 @@ struct StereoRig {
 //    disparity found by a patch search (stereo_matcher.h, sub-pixel): uL and
 //    v carry the keypoint's error, uR the same column error plus the
 //    disparity's own, so cov(uL, uR) = pixel_sigma^2 and var(uL - uR) =
-//    disparity_sigma^2. The search measures the disparity ten times more
+//    disparity_sigma^2. The search measures the disparity 4-8 times more
 //    precisely than a keypoint is placed (stereo_matcher.h,
 //    disparity_sigma_px, for the measurements).
 // Throws std::invalid_argument unless pixel_sigma > 0 and disparity_sigma is
