@@ -330,38 +330,36 @@ double RobustStd(std::vector<double> v) {
 // Residuals of the stereo measurements (uL, uR, v) of tracked points, each
 // predicted from the point triangulated in the previous frame and moved by
 // the true motion: the keypoint's error (v; uL also carries the depth's)
-// and the disparity's, each summed over two frames. Pairs off by more than
-// 5 px (mismatches) are left out.
-struct PairResiduals {
-  std::vector<double> v, disparity;
-};
-template <typename LoadFn>
-PairResiduals TrackedPairResiduals(Frontend* frontend, const StereoRig& rig, size_t frames,
-                                   double max_depth, LoadFn load) {
-  PairResiduals out;
-  std::map<int64_t, Eigen::Vector3d> prev_points;
-  SE3 T_w_prev;
-  for (size_t i = 0; i < frames; ++i) {
-    SE3 T_w_c;
-    const FrameMeasurements m = frontend->Process(load(i, &T_w_c));
+// and the disparity's, each summed over two frames. Fed one frame at a
+// time, in order; pairs off by more than 5 px (mismatches) are left out.
+class PairResiduals {
+ public:
+  PairResiduals(const StereoRig& rig, double max_depth) : rig_(rig), max_depth_(max_depth) {}
+  void Add(const FrameMeasurements& m, const SE3& T_w_c) {
     std::map<int64_t, Eigen::Vector3d> points_now;
-    const SE3 T_now_prev = T_w_c.Inverse() * T_w_prev;
+    const SE3 T_now_prev = T_w_c.Inverse() * T_w_prev_;
     for (const auto& f : m.features) {
       if (!f.p_c) continue;
       points_now[f.track_id] = *f.p_c;
-      const auto it = prev_points.find(f.track_id);
-      if (i == 0 || it == prev_points.end() || f.p_c->z() > max_depth) continue;
+      const auto it = prev_points_.find(f.track_id);
+      if (it == prev_points_.end() || f.p_c->z() > max_depth_) continue;
       const Eigen::Vector3d e =
-          Eigen::Vector3d(f.uv.x(), f.u_right, f.uv.y()) - rig.Project(T_now_prev * it->second);
+          Eigen::Vector3d(f.uv.x(), f.u_right, f.uv.y()) - rig_.Project(T_now_prev * it->second);
       if (e.norm() > 5) continue;
-      out.v.push_back(e.z());
-      out.disparity.push_back(e.x() - e.y());
+      v.push_back(e.z());
+      disparity.push_back(e.x() - e.y());
     }
-    prev_points = std::move(points_now);
-    T_w_prev = T_w_c;
+    prev_points_ = std::move(points_now);
+    T_w_prev_ = T_w_c;
   }
-  return out;
-}
+  std::vector<double> v, disparity;
+
+ private:
+  StereoRig rig_;
+  double max_depth_;
+  std::map<int64_t, Eigen::Vector3d> prev_points_;  // empty before the first frame
+  SE3 T_w_prev_;
+};
 
 // Why the stereo noise model is shared_keypoint (camera.h
 // StereoMeasurementCovariance): the sub-pixel search measures the
@@ -378,12 +376,12 @@ TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
   auto frontend = Frontend::Create(o, calib);
   const double fb = calib.camera.fx * calib.stereo->baseline;
   std::vector<double> err;
-  std::vector<SimFrame> frames;
+  PairResiduals pairs(*calib.stereo, 30);
   for (size_t i = 0; i < sim.size(); ++i) {
-    frames.push_back(sim.Render(i));
-    const SimFrame& s = frames.back();
+    const SimFrame s = sim.Render(i);
     const FrameMeasurements m = frontend->Process(ToDatasetFrame(s));
     EXPECT_DOUBLE_EQ(m.disparity_sigma, o.stereo.disparity_sigma_px);
+    pairs.Add(m, s.T_w_c);
     for (const auto& f : m.features) {
       if (!f.HasStereo() || !TrueDepth(s.true_depth, f.uv)) continue;
       // 1/z is affine in the pixel on a face: interpolate it at the keypoint.
@@ -397,12 +395,6 @@ TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
       if (std::abs(e) < 2) err.push_back(e);  // not a mismatch
     }
   }
-  auto fresh = Frontend::Create(o, calib);
-  const PairResiduals pairs =
-      TrackedPairResiduals(fresh.get(), *calib.stereo, frames.size(), 30, [&](size_t i, SE3* T) {
-        *T = frames[i].T_w_c;
-        return ToDatasetFrame(frames[i]);
-      });
   const double sd_pairs = RobustStd(pairs.disparity), sv_pairs = RobustStd(pairs.v);
   std::cout << "[frontend numbers] sim street stereo: disparity error against the truth, median "
             << Median(err) << " px, robust std " << RobustStd(err) << " px over " << err.size()
@@ -415,7 +407,7 @@ TEST(StereoFrontendSim, DisparityErrorIsAFractionOfTheKeypointError) {
   EXPECT_LT(sd_pairs, 0.5 * sv_pairs);
   // The independent model's frames carry no disparity sigma.
   o.stereo.noise_model = StereoNoiseModel::kIndependent;
-  EXPECT_TRUE(std::isnan(Frontend::Create(o, calib)->Process(ToDatasetFrame(frames[0])).disparity_sigma));
+  EXPECT_TRUE(std::isnan(Frontend::Create(o, calib)->Process(ToDatasetFrame(sim.Render(0))).disparity_sigma));
 }
 
 // The same between-frames check on KITTI, with the ground-truth motion
@@ -430,13 +422,11 @@ TEST(StereoFrontendKitti, DisparityErrorIsAFractionOfTheKeypointError) {
     FrontendOptions o;
     o.features.num_features = 2000;
     auto frontend = Frontend::Create(o, ds->calibration());
-    const PairResiduals pairs = TrackedPairResiduals(
-        frontend.get(), *ds->calibration().stereo, ds->size(), 30,
-        [&](size_t i, SE3* T) {
-          Frame frame = ds->Load(i);
-          *T = *frame.T_w_c;
-          return frame;
-        });
+    PairResiduals pairs(*ds->calibration().stereo, 30);
+    for (size_t i = 0; i < ds->size(); ++i) {
+      const Frame frame = ds->Load(i);
+      pairs.Add(frontend->Process(frame), *frame.T_w_c);
+    }
     const double sd = RobustStd(pairs.disparity), sv = RobustStd(pairs.v);
     std::cout << "[frontend numbers] kitti_" << seq << " between frames: robust std of v " << sv
               << " px, of the disparity " << sd << " px over " << pairs.v.size() << "\n";
