@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -503,6 +504,56 @@ TEST(RsStereo3pt, TooFewMatchesFallsBackToTheWidenedMotionModel) {
   CounterRng rng(1, 2, 3, RngStream::kTest);
   const PoseSample s = proposal.Sample(ParticleView{0, &slam->particles()[0]}, rng);
   EXPECT_TRUE(std::isfinite(s.log_q));
+}
+
+// stereo_two_view: the mixture's hypotheses are the two-view maximum
+// likelihood (stereo_two_view.h) started from the 3-point refinement, on the
+// same inliers, with its covariance; off, the 3-point refinement's.
+TEST(RsStereo3pt, TheHypothesesAreTheTwoViewRefinementOfTheRansacs) {
+  const int k = 6;
+  const Scene scene = MakeScene(SensorKind::kStereo, TrajectoryProfile::kSmooth, k + 1, 11, 0.2);
+  const auto slam = WarmUp(scene, k);
+  RansacProposalOptions off;
+  off.stereo_two_view = false;
+  RsStereo3ptProposal forward(off), two_view{RansacProposalOptions{}};
+  forward.Prepare(ContextFor(scene, *slam, k));
+  two_view.Prepare(ContextFor(scene, *slam, k));
+  ASSERT_GE(two_view.report().hypotheses_used, 1);
+  ASSERT_EQ(forward.hypotheses().hypotheses.size(), two_view.hypotheses().hypotheses.size());
+
+  // The correspondences as the proposal gathers them: tracks in both frames.
+  const FrameMeasurements &f1 = scene.frames[k - 1], &f2 = scene.frames[k];
+  std::map<int64_t, const Feature*> previous;
+  for (const Feature& f : f1.features)
+    if (f.p_c && f.HasStereo()) previous[f.track_id] = &f;
+  std::vector<Eigen::Vector3d> z1, z2, p1;
+  for (const Feature& f : f2.features) {
+    if (!f.p_c || !f.HasStereo() || !previous.count(f.track_id)) continue;
+    const Feature& a = *previous[f.track_id];
+    z1.emplace_back(a.uv.x(), a.u_right, a.uv.y());
+    z2.emplace_back(f.uv.x(), f.u_right, f.uv.y());
+    p1.push_back(*a.p_c);
+  }
+  const StereoRig rig{scene.sensor.camera, scene.sensor.baseline};
+  const SE3 truth = scene.truth[k - 1].T_w_c.Inverse() * scene.truth[k].T_w_c;
+  for (int h = 0; h < two_view.report().hypotheses_used; ++h) {
+    const auto& a = forward.hypotheses().hypotheses[h];
+    const auto& b = two_view.hypotheses().hypotheses[h];
+    ASSERT_EQ(a.inliers, b.inliers);
+    SE3 T = a.model;
+    Matrix6d cov;
+    ASSERT_TRUE(RefineStereoTwoView(z1, z2, p1, a.inliers, rig,
+                                    StereoMeasurementCovariance(f2.pixel_sigma, f2.disparity_sigma),
+                                    f2.pixel_sigma, StereoTwoViewOptions(), &T, &cov)
+                    .success);
+    EXPECT_TRUE(SameBits(b.model, T)) << "hypothesis " << h;
+    EXPECT_EQ((b.covariance - cov).norm(), 0.0);
+    EXPECT_GT((a.covariance - cov).norm(), 0.0);
+    if (h == 0)
+      std::cout << "best hypothesis' error against the true motion: 3-point refinement "
+                << 1000 * (a.model.translation() - truth.translation()).norm() << " mm, two-view "
+                << 1000 * (b.model.translation() - truth.translation()).norm() << " mm\n";
+  }
 }
 
 // IMU prediction (UAV seed paper eq. 4): with noise-free samples and the

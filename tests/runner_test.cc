@@ -214,7 +214,8 @@ TEST(RunConfig, EveryLibraryOptionIsBoundByName) {
       "independent}}\n"
       "estimator: {proposal: fastslam2, fastslam: {num_particles: 7, resampling: {scheme: "
       "residual}}, proposals: {ransac: {stereo: {threshold_px: 2.5, second_ransac: false}, mono: "
-      "{solver: nister}}, fastslam2: {iterations: 5}}}\n",
+      "{solver: nister}, stereo_two_view: false, two_view: {huber_px: 4.5}}, fastslam2: "
+      "{iterations: 5}}}\n",
       "run.yaml");
   EXPECT_EQ(c.frontend.features.type, FeatureType::kShiTomasi);
   EXPECT_EQ(c.frontend.features.num_features, 321);
@@ -229,6 +230,8 @@ TEST(RunConfig, EveryLibraryOptionIsBoundByName) {
   EXPECT_DOUBLE_EQ(c.estimator.proposals.ransac.stereo.threshold_px, 2.5);
   EXPECT_FALSE(c.estimator.proposals.ransac.stereo.second_ransac);
   EXPECT_EQ(c.estimator.proposals.ransac.mono.solver, FivePointSolver::kNister);
+  EXPECT_FALSE(c.estimator.proposals.ransac.stereo_two_view);
+  EXPECT_DOUBLE_EQ(c.estimator.proposals.ransac.two_view.huber_px, 4.5);
   EXPECT_EQ(c.estimator.proposals.fastslam2.iterations, 5);
   // And an invalid value inside them is caught with its section's message.
   try {

@@ -185,9 +185,18 @@ void BindMonocularScaleOptions(Binder& b, MonocularScaleOptions* o) {
   b.CheckValid(o);
 }
 
+void BindStereoTwoViewOptions(Binder& b, StereoTwoViewOptions* o) {
+  b.Field("max_iterations", &o->max_iterations, "Levenberg-Marquardt iterations");
+  b.Field("huber_px", &o->huber_px, "whitened residual norm above which a point is down-weighted");
+}
+
 void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
   b.Section("mono", &o->mono, BindRelativePoseEngineOptions, "5-point engine (rs_mono_5pt*)");
   b.Section("stereo", &o->stereo, BindRansacOptions, "3-point engine (rs_stereo_3pt*)");
+  b.Field("stereo_two_view", &o->stereo_two_view,
+          "rs_stereo_3pt*: the hypotheses the mixture uses refined by the two-view maximum "
+          "likelihood (points as parameters); false: the 3-point estimator's forward refinement");
+  b.Section("two_view", &o->two_view, BindStereoTwoViewOptions, "stereo_two_view's refinement");
   b.Section("p3p", &o->p3p, BindRansacOptions, "per-particle P3P against its map (p3p_map)");
   b.Section("scale", &o->scale, BindMonocularScaleOptions, "monocular scale");
   b.Field("covariance_scale", &o->covariance_scale);

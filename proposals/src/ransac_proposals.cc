@@ -45,6 +45,8 @@ bool RansacProposalOptions::IsValid(std::string* error) const {
     return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
   if (!(p3p_max_relative_depth_sigma > 0))
     return fail("ransac proposal: p3p_max_relative_depth_sigma must be positive");
+  if (two_view.max_iterations < 0 || !(two_view.huber_px > 0))
+    return fail("ransac proposal: two_view.max_iterations >= 0 and two_view.huber_px > 0");
   return pose_update.IsValid(error);
 }
 
@@ -304,12 +306,15 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
   for (size_t k = 0; k < context.previous_frame->features.size(); ++k)
     if (context.previous_frame->features[k].p_c)
       previous.emplace(context.previous_frame->features[k].track_id, k);
-  std::vector<Eigen::Vector3d> p1, p2, z2;
+  std::vector<Eigen::Vector3d> p1, p2, z1, z2;
   for (const Feature& f : context.frame->features) {
     if (!f.p_c || !f.HasStereo()) continue;
     const auto it = previous.find(f.track_id);
     if (it == previous.end()) continue;
-    p1.push_back(*context.previous_frame->features[it->second].p_c);
+    const Feature& f1 = context.previous_frame->features[it->second];
+    if (options_.stereo_two_view && !f1.HasStereo()) continue;
+    p1.push_back(*f1.p_c);
+    z1.emplace_back(f1.uv.x(), f1.u_right, f1.uv.y());
     p2.push_back(*f.p_c);
     z2.emplace_back(f.uv.x(), f.u_right, f.uv.y());
   }
@@ -334,6 +339,20 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
     return;
   }
   report_.hypotheses_used = static_cast<int>(NumUsed(result_, options_.multi_hypothesis));
+  if (!options_.stereo_two_view) return;
+  const Eigen::Matrix3d cov_z =
+      StereoMeasurementCovariance(ransac.sigma_px, context.frame->disparity_sigma);
+  for (int k = 0; k < report_.hypotheses_used; ++k) {
+    auto& h = result_.hypotheses[k];
+    SE3 T = h.model;
+    Matrix6d cov;
+    if (!RefineStereoTwoView(z1, z2, p1, h.inliers, rig, cov_z, ransac.sigma_px, options_.two_view,
+                             &T, &cov)
+             .success)
+      continue;  // the 3-point refinement's pose and covariance stay
+    h.model = T;
+    h.covariance = cov;
+  }
 }
 
 SE3GaussianMixture RsStereo3ptProposal::HypothesisDensity(const Particle& particle) const {

@@ -30,12 +30,21 @@
 #include "rsslam/proposals/hypothesis_engine.h"
 #include "rsslam/proposals/monocular_scale.h"
 #include "rsslam/proposals/motion_proposals.h"
+#include "rsslam/proposals/stereo_two_view.h"
 
 namespace rsslam {
 
 struct RansacProposalOptions {
   RelativePoseEngineOptions mono;  // 5-point engine
   RansacOptions stereo;            // 3-point
+  // rs_stereo_3pt*: each hypothesis the mixture uses is refined on its
+  // inliers by the two-view maximum likelihood (stereo_two_view.h: the
+  // points as parameters, both frames' pixels with the frame's noise
+  // model), which replaces its pose and covariance; false: the 3-point
+  // estimator's own refinement (the forward reprojection of the previous
+  // frame's points), short by about the disparity noise squared.
+  bool stereo_two_view = true;
+  StereoTwoViewOptions two_view;
   RansacOptions p3p;               // per particle, against its map
   MonocularScaleOptions scale;
   bool multi_hypothesis = true;    // false: the best hypothesis only (`_single`)
