@@ -2,19 +2,20 @@
 // every point X_i (rig 1's left frame) minimise
 //   sum_i |z_1[i] - P(X_i)|^2_S + |z_2[i] - P(T_1_2^-1 X_i)|^2_S
 // over the inliers, with S the pixels' covariance (StereoMeasurementCovariance)
-// in both frames: the "gold standard" of Hartley & Zisserman (sec. 11.4.3 for
-// two views), solved by Levenberg-Marquardt on the Schur complement of the
-// points (sec. A6.3.1).
+// in both frames: Hartley & Zisserman's Gold Standard (ch. 11, there for F)
+// with stereo pixels, solved by sparse Levenberg-Marquardt on the points'
+// Schur complement (their appendix A6.3).
 //
 // Why: the 3-point estimator's error (estimators.h) reprojects p_1, which is
 // triangulated from rig 1's noisy pixels, as if it were exact. Its refined
 // motion is biased short by about the disparity noise squared, and with the
 // shared-keypoint noise it cannot use rig 1's precise disparity. Over 1000
 // noise draws on a KITTI-like rig driving 1 m past 150 points 3-60 m away
-// (tests/stereo_two_view_test.cc): independent 1 px noise, forward error
-// -0.30% +- 0.02% short, this 0.00% +- 0.02%; shared-keypoint noise (1 px,
-// 0.15 px on the disparity), both unbiased, but the forward motion's std is
-// 0.47% against 0.23% here.
+// (the scene of tests/stereo_two_view_test.cc, which runs 300-400 draws):
+// independent 1 px noise, the forward error's motion -0.30% +- 0.02% short,
+// this 0.00% +- 0.02%; shared-keypoint noise (1 px, 0.15 px on the
+// disparity), both unbiased, but the std along the motion is 0.47% for the
+// forward error against 0.23% here.
 //
 // The covariance is that of T_1_2 with the points marginalised,
 // sigma^2 (V - sum_i W_i U_i^-1 W_i^T)^-1, in the right perturbation
