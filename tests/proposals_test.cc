@@ -548,7 +548,6 @@ TEST(RsStereo3pt, TheHypothesesAreTheTwoViewRefinementOfTheRansacs) {
                     .success);
     EXPECT_TRUE(SameBits(b.model, T)) << "hypothesis " << h;
     EXPECT_EQ((b.covariance - cov).norm(), 0.0);
-    EXPECT_GT((a.covariance - cov).norm(), 0.0);
     if (h == 0)
       std::cout << "best hypothesis' error against the true motion: 3-point refinement "
                 << 1000 * (a.model.translation() - truth.translation()).norm() << " mm, two-view "

@@ -29,13 +29,16 @@ StereoRig KittiLikeRig() {
 struct MonteCarlo {
   double forward_mean = 0, forward_var = 0;  // of the error along the motion, m
   Matrix6d empirical = Matrix6d::Zero(), predicted = Matrix6d::Zero();
+  double iterations = 0;  // mean
+  int at_limit = 0;       // draws that used every iteration allowed
 };
 
-// Both refinements from the true motion, `draws` times; disparity_sigma NaN:
-// independent pixel noise.
-void RunMonteCarlo(double disparity_sigma, int draws, MonteCarlo* forward, MonteCarlo* two_view) {
+// The 3-point refinement from the true motion and the two-view one from its
+// result with the default iterations, as RsStereo3ptProposal runs them,
+// `draws` times; disparity_sigma NaN: independent pixel noise.
+void RunMonteCarlo(double sigma, double disparity_sigma, int draws, MonteCarlo* forward,
+                   MonteCarlo* two_view) {
   const StereoRig rig = KittiLikeRig();
-  const double sigma = 1.0;
   const SE3 T_1_2(ExpSO3(Eigen::Vector3d(0.002, 0.01, -0.001)), Eigen::Vector3d(0.02, -0.01, 1.0));
   std::mt19937_64 scene_rng(21);
   std::uniform_real_distribution<double> u01(0, 1);
@@ -70,14 +73,15 @@ void RunMonteCarlo(double disparity_sigma, int draws, MonteCarlo* forward, Monte
     Eigen::MatrixXd cov_forward;
     ASSERT_TRUE(StereoThreePointEstimator(&p1, &p2, &z2, rig).Refine(all, sigma, 30, &T_forward,
                                                                      &cov_forward));
-    SE3 T_two_view = T_1_2;
+    SE3 T_two_view = T_forward;
     Matrix6d cov_two_view;
     StereoTwoViewOptions options;
-    options.max_iterations = 30;
     options.huber_px = 1e9;  // no outliers here: the plain likelihood
-    ASSERT_TRUE(RefineStereoTwoView(z1, z2, p1, all, rig, S, sigma, options, &T_two_view,
-                                    &cov_two_view)
-                    .success);
+    const StereoTwoViewResult r =
+        RefineStereoTwoView(z1, z2, p1, all, rig, S, sigma, options, &T_two_view, &cov_two_view);
+    ASSERT_TRUE(r.success);
+    two_view->iterations += static_cast<double>(r.iterations) / draws;
+    two_view->at_limit += r.iterations == options.max_iterations;
     for (auto [run, T, cov] : {std::tuple<MonteCarlo*, SE3, Matrix6d>{forward, T_forward, cov_forward},
                                {two_view, T_two_view, cov_two_view}}) {
       const Vector6d e = (T_1_2.Inverse() * T).Log();
@@ -99,13 +103,14 @@ double StandardError(const MonteCarlo& m, int draws) { return std::sqrt(m.forwar
 TEST(StereoTwoView, UnbiasedWhereTheForwardErrorIsShort) {
   const int draws = 400;
   MonteCarlo forward, two_view;
-  RunMonteCarlo(std::nan(""), draws, &forward, &two_view);
+  RunMonteCarlo(1.0, std::nan(""), draws, &forward, &two_view);
   std::cout << "[two-view stereo, independent noise] along the motion: forward "
             << 100 * forward.forward_mean << "% +- " << 100 * StandardError(forward, draws)
             << "% (std " << 100 * std::sqrt(forward.forward_var) << "%), two-view "
             << 100 * two_view.forward_mean << "% +- " << 100 * StandardError(two_view, draws)
             << "% (std " << 100 * std::sqrt(two_view.forward_var) << "%); two-view trace empirical / predicted "
-            << two_view.empirical.trace() / two_view.predicted.trace() << "\n";
+            << two_view.empirical.trace() / two_view.predicted.trace() << ", " << two_view.iterations
+            << " iterations (" << two_view.at_limit << " draws at the limit)\n";
   EXPECT_LT(forward.forward_mean, -5 * StandardError(forward, draws));
   EXPECT_LT(std::abs(two_view.forward_mean), 3 * StandardError(two_view, draws));
   EXPECT_NEAR(two_view.empirical.trace() / two_view.predicted.trace(), 1.0, 0.25);
@@ -115,27 +120,31 @@ TEST(StereoTwoView, UnbiasedWhereTheForwardErrorIsShort) {
                   two_view.predicted.bottomRightCorner(3, 3).trace(), 1.0, 0.25);
 }
 
-// The shared-keypoint noise (1 px, 0.15 px on the disparity): both are
-// unbiased, but the forward error counts rig 1's precise disparity only
-// through p_1 and the fine disparity of rig 2 no more than the coarse
-// column; the two-view estimate's std along the motion is half of it
-// (0.23% against 0.47% over 1000 draws).
+// The shared-keypoint noise (here 0.5 px, 0.075 px on the disparity, so a
+// sigma other than 1 is checked too): both are unbiased, but the forward
+// error counts rig 1's precise disparity only through p_1 and the fine
+// disparity of rig 2 no more than the coarse column; the two-view
+// estimate's std along the motion is half of it (at 1 px and 0.15 px, 0.23%
+// against 0.47% over 1000 draws).
 TEST(StereoTwoView, TwiceAsPreciseWithTheSharedKeypointNoise) {
   const int draws = 300;
   MonteCarlo forward, two_view;
-  RunMonteCarlo(0.15, draws, &forward, &two_view);
+  RunMonteCarlo(0.5, 0.075, draws, &forward, &two_view);
   std::cout << "[two-view stereo, shared-keypoint noise] along the motion: std forward "
             << 100 * std::sqrt(forward.forward_var) << "%, two-view "
             << 100 * std::sqrt(two_view.forward_var) << "%; two-view bias " << 100 * two_view.forward_mean
             << "% +- " << 100 * StandardError(two_view, draws) << "%, trace empirical / predicted "
-            << two_view.empirical.trace() / two_view.predicted.trace() << "\n";
-  EXPECT_LT(two_view.forward_var, 0.4 * forward.forward_var);
+            << two_view.empirical.trace() / two_view.predicted.trace() << ", " << two_view.iterations
+            << " iterations (" << two_view.at_limit << " draws at the limit)\n";
+  EXPECT_LT(two_view.forward_var, 0.35 * forward.forward_var);
   EXPECT_LT(std::abs(two_view.forward_mean), 3 * StandardError(two_view, draws));
   EXPECT_NEAR(two_view.empirical.trace() / two_view.predicted.trace(), 1.0, 0.25);
+  EXPECT_NEAR(two_view.empirical.topLeftCorner(3, 3).trace() /
+                  two_view.predicted.topLeftCorner(3, 3).trace(), 1.0, 0.25);
 }
 
 // Wrong matches inside the consensus set move the Huber-weighted estimate
-// little, and an empty or degenerate input fails rather than returning a
+// less, and too few points or a degenerate scene fail rather than return a
 // made-up motion.
 TEST(StereoTwoView, AWrongMatchIsDownWeightedAndTooFewPointsFail) {
   const StereoRig rig = KittiLikeRig();
@@ -162,17 +171,41 @@ TEST(StereoTwoView, AWrongMatchIsDownWeightedAndTooFewPointsFail) {
     if (k == 1) options.huber_px = 1e9;  // the plain likelihood
     SE3 T = T_1_2;
     Matrix6d cov;
-    ASSERT_TRUE(RefineStereoTwoView(z1, z2, p1, all, rig, S, 1.0, options, &T, &cov).success);
+    const StereoTwoViewResult r = RefineStereoTwoView(z1, z2, p1, all, rig, S, 1.0, options, &T, &cov);
+    ASSERT_TRUE(r.success);
+    // The plain likelihood converges in 3; with the Huber weights active the
+    // convergence is linear (36 iterations to the end, 10 leave the motion
+    // 0.15 mm from it).
+    if (k == 1) {
+      EXPECT_LT(r.iterations, options.max_iterations) << "converged";
+    }
     error_mm[k] = 1000 * (T.translation() - T_1_2.translation()).norm();
   }
   std::cout << "[two-view stereo, 6 wrong disparities in 60] motion error " << error_mm[0]
             << " mm with the Huber weight, " << error_mm[1] << " mm without\n";
   EXPECT_LT(error_mm[0], 0.7 * error_mm[1]);
-  SE3 T = T_1_2;
+
+  // Too few points; all points on one ray of rig 1 (the rotation about it
+  // is free): failures, the motion untouched.
+  const SE3 start(ExpSO3(Eigen::Vector3d(0.01, 0.02, 0.03)), Eigen::Vector3d(0.1, 0, 0.9));
+  SE3 T = start;
   EXPECT_FALSE(RefineStereoTwoView(z1, z2, p1, {0, 1}, rig, S, 1.0, StereoTwoViewOptions(), &T,
                                    nullptr)
                    .success);
-  EXPECT_EQ((T.translation() - T_1_2.translation()).norm(), 0.0);  // untouched
+  EXPECT_EQ(T.Matrix(), start.Matrix());
+  std::vector<Eigen::Vector3d> ray_z1, ray_z2, ray_p1;
+  for (double depth : {5.0, 8.0, 12.0, 20.0}) {
+    const Eigen::Vector3d p = rig.left.Backproject(Eigen::Vector2d(700, 200), depth);
+    ray_z1.push_back(rig.Project(p));
+    ray_z2.push_back(rig.Project(T_1_2.Inverse() * p));
+    ray_p1.push_back(p);
+  }
+  Matrix6d cov = Matrix6d::Constant(7);
+  EXPECT_FALSE(RefineStereoTwoView(ray_z1, ray_z2, ray_p1, {0, 1, 2, 3}, rig, S, 1.0,
+                                   StereoTwoViewOptions(), &T, &cov)
+                   .success);
+  EXPECT_EQ(T.Matrix(), start.Matrix());
+  EXPECT_EQ(cov, Matrix6d::Constant(7));
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 #include "rsslam/proposals/stereo_two_view.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
+#include <Eigen/Eigenvalues>
 #include <cassert>
 #include <cmath>
 #include <limits>
@@ -17,11 +17,11 @@ double HuberCost(double e2, double k) {
   return e2 <= k * k ? 0.5 * e2 : k * std::sqrt(e2) - 0.5 * k * k;
 }
 
-// One point's Gauss-Newton blocks: U (its own 3x3), W (motion x point) and
+// One point's Gauss-Newton blocks: U (its own 3x3), C (motion x point) and
 // its gradient g; the motion's V and g_T are summed by the caller.
 struct PointBlocks {
-  Eigen::Matrix3d U_inv = Eigen::Matrix3d::Zero();  // (U + lambda I)^-1, for the step
-  Eigen::Matrix<double, 6, 3> W = Eigen::Matrix<double, 6, 3>::Zero();
+  Eigen::Matrix3d U_inv = Eigen::Matrix3d::Zero();  // the damped U's inverse, for the step
+  Eigen::Matrix<double, 6, 3> C = Eigen::Matrix<double, 6, 3>::Zero();  // motion x point
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
   Eigen::Matrix3d U = Eigen::Matrix3d::Zero();
   bool valid = false;
@@ -30,9 +30,9 @@ struct PointBlocks {
 class TwoViewProblem {
  public:
   TwoViewProblem(const std::vector<Eigen::Vector3d>& z_1, const std::vector<Eigen::Vector3d>& z_2,
-                 const std::vector<int>& inliers, const StereoRig& rig, const Eigen::Matrix3d& W,
+                 const std::vector<int>& inliers, const StereoRig& rig, const Eigen::Matrix3d& whiten,
                  double huber)
-      : z1_(z_1), z2_(z_2), inliers_(inliers), rig_(rig), whiten_(W), huber_(huber) {}
+      : z1_(z_1), z2_(z_2), inliers_(inliers), rig_(rig), whiten_(whiten), huber_(huber) {}
 
   // Robust cost of (T, X); infinite when a point is not in front of both rigs.
   double Cost(const SE3& T, const std::vector<Eigen::Vector3d>& X) const {
@@ -75,7 +75,7 @@ class TwoViewProblem {
       PointBlocks& b = (*points)[k];
       b.valid = true;
       b.U = w1 * A1.transpose() * A1 + w2 * B2.transpose() * B2;
-      b.W = w2 * C2.transpose() * B2;
+      b.C = w2 * C2.transpose() * B2;
       b.g = w1 * A1.transpose() * r1 + w2 * B2.transpose() * r2;
       V->noalias() += w2 * C2.transpose() * C2;
       g_T->noalias() += w2 * C2.transpose() * r2;
@@ -91,21 +91,23 @@ class TwoViewProblem {
   double huber_;
 };
 
-// The motion's Schur complement S = V - sum W U^-1 W^T and right-hand side
-// b = -g_T + sum W U^-1 g, with lambda on every diagonal; fills U_inv.
+// The motion's Schur complement S = V - sum C U^-1 C^T and right-hand side
+// b = -g_T + sum C U^-1 g (C: a point's motion x point block), each diagonal scaled by
+// 1 + lambda (Marquardt's damping: a far point's depth, whose curvature
+// goes as 1/z^4, moves as freely as a near one's); fills U_inv.
 void ReducedSystem(const Matrix6d& V, const Vector6d& g_T, double lambda,
                    std::vector<PointBlocks>* points, Matrix6d* S, Vector6d* b) {
   *S = V;
-  S->diagonal().array() += lambda;
+  S->diagonal() *= 1 + lambda;
   *b = -g_T;
   for (PointBlocks& p : *points) {
     if (!p.valid) continue;
     Eigen::Matrix3d U = p.U;
-    U.diagonal().array() += lambda;
+    U.diagonal() *= 1 + lambda;
     p.U_inv = U.inverse();
-    const Eigen::Matrix<double, 6, 3> WU = p.W * p.U_inv;
-    S->noalias() -= WU * p.W.transpose();
-    b->noalias() += WU * p.g;
+    const Eigen::Matrix<double, 6, 3> CU = p.C * p.U_inv;
+    S->noalias() -= CU * p.C.transpose();
+    b->noalias() += CU * p.g;
   }
 }
 
@@ -123,9 +125,9 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
   if (inliers.size() < 3) return result;
   const Eigen::LLT<Eigen::Matrix3d> llt(cov_z);
   if (llt.info() != Eigen::Success) return result;
-  // W = s L^-1 with S = L L^T: |W r|^2 = s^2 r^T S^-1 r, in px^2.
-  const Eigen::Matrix3d W = pixel_sigma * llt.matrixL().solve(Eigen::Matrix3d::Identity());
-  const TwoViewProblem problem(z_1, z_2, inliers, rig, W, options.huber_px);
+  // whiten = s L^-1 with cov_z = L L^T: |whiten r|^2 = s^2 r^T cov_z^-1 r, px^2.
+  const Eigen::Matrix3d whiten = pixel_sigma * llt.matrixL().solve(Eigen::Matrix3d::Identity());
+  const TwoViewProblem problem(z_1, z_2, inliers, rig, whiten, options.huber_px);
 
   SE3 T = *T_1_2;
   std::vector<Eigen::Vector3d> X(inliers.size());
@@ -143,15 +145,15 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
   for (int it = 0; it < options.max_iterations; ++it) {
     if (relinearise) {
       problem.Linearise(T, X, &V, &g_T, &points);
-      if (lambda < 0) lambda = 1e-4 * std::max(1e-12, V.diagonal().maxCoeff());
+      if (lambda < 0) lambda = 1e-4;
       relinearise = false;
     }
     ReducedSystem(V, g_T, lambda, &points, &S, &b);
     const Vector6d step = S.ldlt().solve(b);
-    if (!step.allFinite()) break;
+    if (!step.allFinite()) return result;  // T_1_2 untouched
     for (size_t k = 0; k < X.size(); ++k)
       X_new[k] = points[k].valid ? Eigen::Vector3d(X[k] - points[k].U_inv * (points[k].g +
-                                                                              points[k].W.transpose() * step))
+                                                                              points[k].C.transpose() * step))
                                  : X[k];
     const SE3 T_new = T * SE3::Exp(step);
     const double new_cost = problem.Cost(T_new, X_new);
@@ -164,8 +166,10 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
       cost = new_cost;
       lambda = std::max(lambda / 10, 1e-12);
       relinearise = true;
-      // As SolveLeastSquares: a relative decrease below 1e-6 is far below the noise.
-      if (gain < 1e-6 * cost || step.norm() < 1e-10) break;
+      // The gain of a Gauss-Newton step is about half its squared Mahalanobis
+      // length times sigma^2: below 1e-3 sigma^2 the estimate moved by less
+      // than 5% of its own std.
+      if (gain < 1e-3 * pixel_sigma * pixel_sigma || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
       if (lambda > 1e12) break;
@@ -174,9 +178,18 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
   result.final_cost = cost;
   problem.Linearise(T, X, &V, &g_T, &points);
   ReducedSystem(V, g_T, 0.0, &points, &S, &b);
-  const Eigen::FullPivLU<Matrix6d> lu(S);
-  if (lu.rank() < 6 || !T.Matrix().allFinite()) return result;
-  if (covariance) *covariance = pixel_sigma * pixel_sigma * lu.inverse();
+  // A motion the points do not fix (too few, or all on one ray) has a
+  // near-singular S: an eigenvalue ratio below 1e-12 is a failure, not a
+  // covariance of kilometres.
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(0.5 * (S + S.transpose()));
+  if (eig.info() != Eigen::Success || !(eig.eigenvalues()(0) > 1e-12 * eig.eigenvalues()(5)) ||
+      !T.Matrix().allFinite())
+    return result;
+  const Matrix6d cov = pixel_sigma * pixel_sigma * eig.eigenvectors() *
+                       eig.eigenvalues().cwiseInverse().asDiagonal() *
+                       eig.eigenvectors().transpose();
+  if (!cov.allFinite()) return result;
+  if (covariance) *covariance = cov;
   *T_1_2 = T;
   result.success = true;
   return result;
