@@ -320,8 +320,8 @@ TEST(FastSlamLoopClosureRun, ARenderedSecondLapClosesOnTheFirstAndEndsNearTheTru
   EXPECT_GT(on.closures, 10);
   EXPECT_EQ(on.false_detections, 0);  // precision 100%
   // Back at the start the old map is the least drifted: the closure pulls
-  // the end pose onto it (measured 0.034 against 0.15 m). The whole run's
-  // ATE drops less (0.050 against 0.066 m): the second lap inherits the
+  // the end pose onto it (measured 0.047 against 0.31 m). The whole run's
+  // ATE drops less (0.052 against 0.078 m): the second lap inherits the
   // first lap's drift where it relocalises; fastslam_loop.sweep.yaml
   // compares 10 rooms. The run is repeatable, so the small margin is no
   // flake.

@@ -312,6 +312,8 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
     const auto it = previous.find(f.track_id);
     if (it == previous.end()) continue;
     const Feature& f1 = context.previous_frame->features[it->second];
+    // The two-view refinement needs the previous frame's pixels too; a point
+    // without a right column (no current frontend makes one) is left out.
     if (options_.stereo_two_view && !f1.HasStereo()) continue;
     p1.push_back(*f1.p_c);
     z1.emplace_back(f1.uv.x(), f1.u_right, f1.uv.y());
@@ -340,6 +342,7 @@ void RsStereo3ptProposal::Prepare(const ProposalContext& context) {
   }
   report_.hypotheses_used = static_cast<int>(NumUsed(result_, options_.multi_hypothesis));
   if (!options_.stereo_two_view) return;
+  // One frontend made both frames: this frame's noise model stands for both.
   const Eigen::Matrix3d cov_z =
       StereoMeasurementCovariance(ransac.sigma_px, context.frame->disparity_sigma);
   for (int k = 0; k < report_.hypotheses_used; ++k) {

@@ -166,10 +166,10 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
       cost = new_cost;
       lambda = std::max(lambda / 10, 1e-12);
       relinearise = true;
-      // The gain of a Gauss-Newton step is about half its squared Mahalanobis
-      // length times sigma^2: below 1e-3 sigma^2 the estimate moved by less
-      // than 5% of its own std.
-      if (gain < 1e-3 * pixel_sigma * pixel_sigma || step.norm() < 1e-10) break;
+      // As SolveLeastSquares: a relative decrease below 1e-6 is far below the
+      // noise. (A gain below 1e-3 sigma^2 stopped the Huber-weighted runs of
+      // many wrong matches, which converge linearly, too early.)
+      if (gain < 1e-6 * cost || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
       if (lambda > 1e12) break;
