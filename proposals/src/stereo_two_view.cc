@@ -139,13 +139,12 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
   Matrix6d V, S;
   Vector6d g_T, b;
   std::vector<PointBlocks> points;
-  double lambda = -1;
+  double lambda = 1e-4;  // Marquardt's: relative to each diagonal entry
   bool relinearise = true;
   std::vector<Eigen::Vector3d> X_new(X.size());
   for (int it = 0; it < options.max_iterations; ++it) {
     if (relinearise) {
       problem.Linearise(T, X, &V, &g_T, &points);
-      if (lambda < 0) lambda = 1e-4;
       relinearise = false;
     }
     ReducedSystem(V, g_T, lambda, &points, &S, &b);
