@@ -330,7 +330,17 @@ ScaleRays TrueMotionScaleRays(const Scene& scene, SE3* T_1_2) {
       }
   std::vector<int> all(f1.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  return MakeScaleRays(f1, f2, ids, T_1_2->rotation(), T_1_2->translation().normalized(), all);
+  ScaleRays rays = MakeScaleRays(f1, ids);
+  AddScaleHypothesis(&rays, f2, T_1_2->rotation(), T_1_2->translation().normalized(), all);
+  return rays;
+}
+
+// The scale of the single hypothesis in `rays`.
+ScaleEstimate EstimateParticleScale(const Particle& p, const ScaleRays& rays, double dt,
+                                    const MonocularScaleOptions& o) {
+  const std::vector<ScaleEstimate> e = EstimateParticleScales(p, rays, dt, o);
+  EXPECT_EQ(e.size(), 1u);
+  return e.front();
 }
 
 // Monocular scale: a particle whose map holds the true points resolves |t|
@@ -366,6 +376,46 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
   empty.velocity.setZero();
   EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).source, ScaleSource::kInitialBaseline);
   EXPECT_EQ(EstimateParticleScale(empty, depths, 0.05, o).scale, o.initial_baseline);
+}
+
+// A mixture may hold a hypothesis that is not a noise variant of the best
+// one (on KITTI's forward motion: a sideways translation with 10 deg of
+// yaw). Each hypothesis is scaled by its own triangulation, so the true one
+// keeps the true scale when the wrong one ranks first.
+TEST(MonocularScale, EachHypothesisIsScaledByItsOwnTriangulation) {
+  const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
+  SE3 T_1_2;
+  const ScaleRays truth_rays = TrueMotionScaleRays(scene, &T_1_2);
+  const size_t n = truth_rays.landmark_ids.size();
+  ASSERT_GT(n, 10u);
+  // f_2 back from the true hypothesis's rays.
+  std::vector<Eigen::Vector3d> f2;
+  for (const Eigen::Vector3d& b : truth_rays.hypotheses[0].rays_2) f2.push_back(T_1_2.rotation().transpose() * b);
+  std::vector<int> all(n);
+  for (size_t i = 0; i < n; ++i) all[i] = static_cast<int>(i);
+  ScaleRays rays = MakeScaleRays(truth_rays.bearings_1, truth_rays.landmark_ids);
+  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  AddScaleHypothesis(&rays, f2, T_1_2.rotation() * yaw, Eigen::Vector3d::UnitX(), all);  // wrong, first
+  AddScaleHypothesis(&rays, f2, T_1_2.rotation(), T_1_2.translation().normalized(), all);
+  Particle p;
+  p.T_w_c = scene.truth[0].T_w_c;
+  for (int64_t id : rays.landmark_ids) {
+    Landmark l;
+    l.x = scene.sim->points_w()[id];
+    l.P = Eigen::Matrix3d::Identity() * 1e-4;
+    p.map.Set(id, l);
+  }
+  MonocularScaleOptions o;
+  o.sigma_angle = 1.0 / scene.sensor.camera.fx;
+  const std::vector<ScaleEstimate> e = EstimateParticleScales(p, rays, 0.05, o);
+  ASSERT_EQ(e.size(), 2u);
+  const double truth = T_1_2.translation().norm();
+  std::cout << "wrong hypothesis " << e[0].scale << " (" << ToString(e[0].source) << "), true one "
+            << e[1].scale << ", truth " << truth << "\n";
+  EXPECT_EQ(e[1].source, ScaleSource::kMap);
+  EXPECT_NEAR(e[1].scale, truth, 0.05 * truth);
+  EXPECT_NEAR(e[1].scale, EstimateParticleScale(p, truth_rays, 0.05, o).scale, 1e-12);
+  EXPECT_GT(std::abs(e[0].scale - truth), 0.2 * truth) << "the wrong hypothesis's triangulation";
 }
 
 // Map depths with a symmetric relative error (15%, as the map says): the

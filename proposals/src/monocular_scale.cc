@@ -28,17 +28,26 @@ const char* ToString(ScaleSource source) {
   return "?";
 }
 
-ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2,
-                        const std::vector<int64_t>& landmark_ids, const Eigen::Matrix3d& R_1_2,
-                        const Eigen::Vector3d& t_1_2, const std::vector<int>& indices) {
+ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& f1, const std::vector<int64_t>& landmark_ids) {
   ScaleRays rays;
-  rays.t_1_2 = t_1_2.normalized();
-  for (int i : indices) {
-    rays.landmark_ids.push_back(landmark_ids[i]);
-    rays.bearings_1.push_back(f1[i].normalized());
-    rays.rays_2.push_back((R_1_2 * f2[i]).normalized());
-  }
+  rays.landmark_ids = landmark_ids;
+  rays.bearings_1.reserve(f1.size());
+  for (const Eigen::Vector3d& f : f1) rays.bearings_1.push_back(f.normalized());
+  rays.used.assign(f1.size(), 0);
   return rays;
+}
+
+void AddScaleHypothesis(ScaleRays* rays, const std::vector<Eigen::Vector3d>& f2, const Eigen::Matrix3d& R_1_2,
+                        const Eigen::Vector3d& t_1_2, const std::vector<int>& inliers) {
+  ScaleRays::Hypothesis h;
+  h.t_1_2 = t_1_2.normalized();
+  h.inliers = inliers;
+  h.rays_2.reserve(inliers.size());
+  for (int i : inliers) {
+    h.rays_2.push_back((R_1_2 * f2[i]).normalized());
+    rays->used[i] = 1;
+  }
+  rays->hypotheses.push_back(std::move(h));
 }
 
 namespace {
@@ -56,23 +65,43 @@ double WeightedMedian(std::vector<std::pair<double, double>> vw) {
   return vw.back().first;
 }
 
+// A map point of one correspondence, seen from the particle's previous pose.
+struct MapPoint {
+  Eigen::Vector3d X;     // in camera 1
+  double distance = 0;   // |X|
+  double var_depth = 0;  // relative variance of the map's depth
+};
+
+// The velocity or first-baseline scale, before the map knows depths.
+ScaleEstimate FallbackScale(const Particle& particle, double dt, const MonocularScaleOptions& options) {
+  ScaleEstimate e;
+  const double speed = particle.velocity.head<3>().norm() * dt;
+  if (speed > 1e-6 && std::isfinite(speed)) {
+    e.scale = speed;
+    e.source = ScaleSource::kVelocity;
+  } else {
+    e.scale = options.initial_baseline;
+    e.source = ScaleSource::kInitialBaseline;
+  }
+  e.sigma = options.fallback_relative_sigma * e.scale;
+  return e;
+}
+
 }  // namespace
 
-ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& rays,
-                                    double dt, const MonocularScaleOptions& options) {
+std::vector<ScaleEstimate> EstimateParticleScales(const Particle& particle, const ScaleRays& rays,
+                                                  double dt, const MonocularScaleOptions& options) {
   const SE3 T_c_w = particle.T_w_c.Inverse();
   const Eigen::Vector3d centre_w = particle.T_w_c.translation();
-  const Eigen::Vector3d& t = rays.t_1_2;
   // A map point must lie along the bearing it was matched with (3 deg):
   // otherwise the association, not the depth, is wrong.
   const double cos_max = std::cos(3.0 * M_PI / 180.0);
-  // (s_i, angular variance, relative depth variance of the map point)
-  struct Sample {
-    double s, var_angle, var_depth;
-  };
-  std::vector<Sample> samples;
+  // The particle's map points of the correspondences any hypothesis uses
+  // (distance 0: none, or not trusted).
+  std::vector<MapPoint> points(rays.landmark_ids.size());
   ParticleLandmarks landmarks(particle);
   for (size_t k = 0; k < rays.landmark_ids.size(); ++k) {
+    if (!rays.used[k]) continue;
     const Landmark* l = landmarks.Find(rays.landmark_ids[k]);
     if (!l) continue;
     double relative_sigma;
@@ -91,53 +120,66 @@ ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& r
     const Eigen::Vector3d X = T_c_w * l->PointWorld();
     const double distance = X.norm();
     if (!(distance > 0) || X.dot(rays.bearings_1[k]) < cos_max * distance) continue;
-    const Eigen::Vector3d& b = rays.rays_2[k];
-    const Eigen::Vector3d txb = t.cross(b);
-    const double n2 = txb.squaredNorm();
-    if (!(n2 > 1e-12)) continue;
-    const double s_i = X.cross(b).dot(txb) / n2;
-    // var(s_i): the angular noise over the lever |t x b|, and the map's own
-    // depth error (which scales s_i alike).
-    const double var_angle = distance * distance * options.sigma_angle * options.sigma_angle / n2;
-    if (!(var_angle > 0) || !std::isfinite(s_i)) continue;
-    samples.push_back({s_i, var_angle, relative_sigma * relative_sigma});
+    points[k] = {X, distance, relative_sigma * relative_sigma};
   }
-  ScaleEstimate e;
-  e.num_points = static_cast<int>(samples.size());
-  if (e.num_points >= options.min_points) {
-    // The depth term of var(s_i) is relative_sigma^2 s^2 at the true s. With
-    // each sample's own s_i in it, smaller samples weigh more and the median
-    // is biased low, frame after frame (4.5% on the test's noisy map, 1.6%
-    // this way; part of KITTI 06 mono's scale loss). So it is evaluated at a
-    // first estimate that ignores it.
-    std::vector<std::pair<double, double>> scales;  // (s_i, weight)
-    for (const Sample& x : samples) scales.emplace_back(x.s, 1.0 / x.var_angle);
-    const double s0 = WeightedMedian(scales);
-    double weight_sum = 0;
-    for (size_t k = 0; k < samples.size(); ++k) {
-      scales[k].second = 1.0 / (samples[k].var_angle + samples[k].var_depth * s0 * s0);
-      weight_sum += scales[k].second;
+  std::vector<ScaleEstimate> estimates;
+  estimates.reserve(rays.hypotheses.size());
+  // (s_i, angular variance, relative depth variance of the map point)
+  struct Sample {
+    double s, var_angle, var_depth;
+  };
+  std::vector<Sample> samples;
+  std::vector<std::pair<double, double>> scales, dev;
+  for (const ScaleRays::Hypothesis& h : rays.hypotheses) {
+    const Eigen::Vector3d& t = h.t_1_2;
+    samples.clear();
+    for (size_t j = 0; j < h.inliers.size(); ++j) {
+      const MapPoint& m = points[h.inliers[j]];
+      if (!(m.distance > 0)) continue;
+      const Eigen::Vector3d& b = h.rays_2[j];
+      const Eigen::Vector3d txb = t.cross(b);
+      const double n2 = txb.squaredNorm();
+      if (!(n2 > 1e-12)) continue;
+      const double s_i = m.X.cross(b).dot(txb) / n2;
+      // var(s_i): the angular noise over the lever |t x b|, and the map's own
+      // depth error (which scales s_i alike).
+      const double var_angle = m.distance * m.distance * options.sigma_angle * options.sigma_angle / n2;
+      if (!(var_angle > 0) || !std::isfinite(s_i)) continue;
+      samples.push_back({s_i, var_angle, m.var_depth});
     }
-    e.scale = WeightedMedian(scales);
-    // Robust std of the weighted median: 1.4826 times the weighted MAD of the
-    // normalised residuals over sqrt(sum of weights).
-    std::vector<std::pair<double, double>> dev;
-    for (const auto& [s_i, w] : scales) dev.emplace_back(std::abs(s_i - e.scale) * std::sqrt(w), w);
-    const double mad = 1.4826 * WeightedMedian(dev);
-    e.sigma = std::max(options.min_relative_sigma * std::abs(e.scale), mad / std::sqrt(weight_sum));
-    e.source = ScaleSource::kMap;
-    if (e.scale > 0 && std::isfinite(e.scale)) return e;
+    ScaleEstimate e;
+    e.num_points = static_cast<int>(samples.size());
+    if (e.num_points >= options.min_points) {
+      // The depth term of var(s_i) is relative_sigma^2 s^2 at the true s. With
+      // each sample's own s_i in it, smaller samples weigh more and the median
+      // is biased low, frame after frame (4.5% on the test's noisy map, 1.6%
+      // this way; part of KITTI 06 mono's scale loss). So it is evaluated at a
+      // first estimate that ignores it.
+      scales.clear();
+      for (const Sample& x : samples) scales.emplace_back(x.s, 1.0 / x.var_angle);
+      const double s0 = WeightedMedian(scales);
+      double weight_sum = 0;
+      for (size_t k = 0; k < samples.size(); ++k) {
+        scales[k].second = 1.0 / (samples[k].var_angle + samples[k].var_depth * s0 * s0);
+        weight_sum += scales[k].second;
+      }
+      e.scale = WeightedMedian(scales);
+      // Robust std of the weighted median: 1.4826 times the weighted MAD of the
+      // normalised residuals over sqrt(sum of weights).
+      dev.clear();
+      for (const auto& [s_i, w] : scales) dev.emplace_back(std::abs(s_i - e.scale) * std::sqrt(w), w);
+      const double mad = 1.4826 * WeightedMedian(dev);
+      e.sigma = std::max(options.min_relative_sigma * std::abs(e.scale), mad / std::sqrt(weight_sum));
+      e.source = ScaleSource::kMap;
+    }
+    if (!(e.source == ScaleSource::kMap && e.scale > 0 && std::isfinite(e.scale))) {
+      const int n = e.num_points;
+      e = FallbackScale(particle, dt, options);
+      e.num_points = n;
+    }
+    estimates.push_back(e);
   }
-  const double speed = particle.velocity.head<3>().norm() * dt;
-  if (speed > 1e-6 && std::isfinite(speed)) {
-    e.scale = speed;
-    e.source = ScaleSource::kVelocity;
-  } else {
-    e.scale = options.initial_baseline;
-    e.source = ScaleSource::kInitialBaseline;
-  }
-  e.sigma = options.fallback_relative_sigma * e.scale;
-  return e;
+  return estimates;
 }
 
 }  // namespace rsslam

@@ -215,10 +215,12 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
                                                                       : ProposalDegeneracy::kPureRotation;
     return;
   }
-  // The scale of every hypothesis comes from the best one's triangulation:
-  // the alternatives differ from it by noise only.
-  scale_rays_ = MakeScaleRays(f1, f2, ids, result_.best().model.R_1_2, result_.best().model.t_1_2,
-                              result_.best().inliers);
+  // Each hypothesis's scale from its own triangulation (monocular_scale.h).
+  scale_rays_ = MakeScaleRays(f1, ids);
+  for (size_t k = 0; k < static_cast<size_t>(report_.hypotheses_used); ++k) {
+    const auto& h = result_.hypotheses[k];
+    AddScaleHypothesis(&scale_rays_, f2, h.model.R_1_2, h.model.t_1_2, h.inliers);
+  }
 }
 
 SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle, ScaleEstimate* scale_out) const {
@@ -247,10 +249,11 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
     if (scale_out) *scale_out = ScaleEstimate();
     return q.empty() ? Fallback(particle, options_, dt) : q;
   }
-  const ScaleEstimate scale = EstimateParticleScale(particle, scale_rays_, dt, scale_options_);
-  if (scale_out) *scale_out = scale;
+  const std::vector<ScaleEstimate> scales = EstimateParticleScales(particle, scale_rays_, dt, scale_options_);
+  if (scale_out) *scale_out = scales.front();
   for (size_t k = 0; k < used; ++k) {
     const auto& h = result_.hypotheses[k];
+    const ScaleEstimate& scale = scales[k];
     const Eigen::Matrix3d& R = h.model.R_1_2;
     const Eigen::Vector3d t = h.model.t_1_2.normalized();
     // Parameters p = [a (2, on S^2 at t); phi (3); ds] with covariance

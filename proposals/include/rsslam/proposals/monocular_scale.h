@@ -34,17 +34,32 @@ struct MonocularScaleOptions {
   bool IsValid(std::string* error) const;
 };
 
-// The rays of one hypothesis's inliers, in the previous camera's frame.
+// The correspondences of a frame pair and, per hypothesis, its inliers'
+// rays (camera 1 = the previous frame). Each hypothesis triangulates with its
+// own rotation and direction: the 5-point mixture can hold hypotheses that
+// are not noise variants of the best one. On KITTI's forward motion a
+// sideways translation with 10 deg of yaw explains nearly as many matches
+// (bas-relief ambiguity); its triangulation put 06's frame 48 at 2.5 times
+// its true step when every hypothesis took the best one's scale. The map is
+// looked up once per correspondence and particle for all hypotheses.
 struct ScaleRays {
-  Eigen::Vector3d t_1_2 = Eigen::Vector3d::UnitZ();  // unit direction of the hypothesis
-  std::vector<int64_t> landmark_ids;
-  std::vector<Eigen::Vector3d> bearings_1;  // f_1
-  std::vector<Eigen::Vector3d> rays_2;      // b = R_1_2 f_2
+  std::vector<int64_t> landmark_ids;        // per correspondence
+  std::vector<Eigen::Vector3d> bearings_1;  // f_1, unit, per correspondence
+  std::vector<char> used;                   // per correspondence: an inlier of some hypothesis
+  struct Hypothesis {
+    Eigen::Vector3d t_1_2 = Eigen::Vector3d::UnitZ();  // unit direction
+    std::vector<int> inliers;                          // correspondence indices
+    std::vector<Eigen::Vector3d> rays_2;               // b = R_1_2 f_2, unit, per inlier
+  };
+  std::vector<Hypothesis> hypotheses;
 };
 ScaleRays MakeScaleRays(const std::vector<Eigen::Vector3d>& bearings_1,
-                        const std::vector<Eigen::Vector3d>& bearings_2,
-                        const std::vector<int64_t>& landmark_ids, const Eigen::Matrix3d& R_1_2,
-                        const Eigen::Vector3d& t_1_2, const std::vector<int>& indices);
+                        const std::vector<int64_t>& landmark_ids);
+// Appends a hypothesis (R_1_2, t_1_2) with its inliers, indices into the
+// bearings MakeScaleRays took; bearings_2 the same correspondences' f_2.
+void AddScaleHypothesis(ScaleRays* rays, const std::vector<Eigen::Vector3d>& bearings_2,
+                        const Eigen::Matrix3d& R_1_2, const Eigen::Vector3d& t_1_2,
+                        const std::vector<int>& inliers);
 
 enum class ScaleSource { kMap, kVelocity, kInitialBaseline };
 const char* ToString(ScaleSource source);  // "map", "velocity", "initial_baseline"
@@ -56,9 +71,9 @@ struct ScaleEstimate {
   ScaleSource source = ScaleSource::kInitialBaseline;
 };
 
-// The scale for `particle` (its state at the previous frame); dt the frame
-// interval (for the velocity fallback).
-ScaleEstimate EstimateParticleScale(const Particle& particle, const ScaleRays& rays,
-                                    double dt, const MonocularScaleOptions& options);
+// The scale of each of rays.hypotheses for `particle` (its state at the
+// previous frame); dt the frame interval (for the velocity fallback).
+std::vector<ScaleEstimate> EstimateParticleScales(const Particle& particle, const ScaleRays& rays,
+                                                  double dt, const MonocularScaleOptions& options);
 
 }  // namespace rsslam

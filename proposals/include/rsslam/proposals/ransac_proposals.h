@@ -98,7 +98,7 @@ class RsMono5ptProposal : public Proposal {
   // The hypotheses of the last Prepare (camera 1 = previous frame).
   const RansacResult<RelativePose>& hypotheses() const { return result_; }
   // The mixture Sample draws from for `particle` (with map_update, the
-  // hypotheses' mixture updated by its landmarks), and the scale.
+  // hypotheses' mixture updated by its landmarks), and the best hypothesis's scale.
   SE3GaussianMixture Density(const Particle& particle, ScaleEstimate* scale = nullptr) const;
   // The hypotheses' mixture alone, composed with the particle's pose.
   SE3GaussianMixture HypothesisDensity(const Particle& particle, ScaleEstimate* scale = nullptr) const;
@@ -107,7 +107,7 @@ class RsMono5ptProposal : public Proposal {
   RansacProposalOptions options_;
   ProposalContext context_;
   RansacResult<RelativePose> result_;
-  ScaleRays scale_rays_;  // of the best hypothesis
+  ScaleRays scale_rays_;  // of the hypotheses used
   MonocularScaleOptions scale_options_;  // sigma_angle of this frame
   RansacProposalReport report_;
 };
