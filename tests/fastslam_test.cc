@@ -790,6 +790,54 @@ TEST(FastSlam, MonocularSecondViewSetsNearDepths) {
   EXPECT_GT(one_step, 2 * iterated);
 }
 
+// Particle 0 steps the true motion, every other one the true rotation and
+// `stretch` times the true translation: the same epipolar geometry.
+class StretchedStepProposal : public Proposal {
+ public:
+  StretchedStepProposal(Trajectory truth, double stretch) : truth_(std::move(truth)), stretch_(stretch) {}
+  std::string name() const override { return "stretched_step"; }
+  void Prepare(const ProposalContext& context) override {
+    const SE3& a = truth_.at(static_cast<size_t>(context.previous_frame->frame_index)).T_w_c;
+    const SE3& b = truth_.at(static_cast<size_t>(context.frame->frame_index)).T_w_c;
+    T_prev_cur_ = a.Inverse() * b;
+  }
+  PoseSample Sample(const ParticleView& view, CounterRng&) const override {
+    PoseSample sample;
+    const double s = view.index == 0 ? 1.0 : stretch_;
+    sample.T_w_c = view.particle->T_w_c * SE3(T_prev_cur_.rotation(), s * T_prev_cur_.translation());
+    return sample;
+  }
+
+ private:
+  Trajectory truth_;
+  double stretch_;
+  SE3 T_prev_cur_;
+};
+
+// Monocular second views weigh a particle by the epipolar distance alone:
+// a step 1.5 times too long along the true direction explains them as well
+// as the true one (the points' depths are what the second view measures),
+// so the two particles keep equal weights. With the iterated update's 2-dof
+// statistics the prior depth (rho0 +- sigma_rho, a setting) picks one.
+double EssOfTwoStepLengths(bool epipolar) {
+  Scenario sc = MakeScenario(SensorKind::kMono, 5, 0.0, 300, 9);
+  FastSlamOptions options;
+  options.num_particles = 2;
+  options.epipolar_second_view = epipolar;
+  FastSlam slam(options, sc.sensor, std::make_shared<StretchedStepProposal>(sc.truth, 1.5));
+  slam.Initialize(sc.truth[0].T_w_c);
+  slam.Step(sc.sim->Frame(0));
+  return slam.Step(sc.sim->Frame(4)).ess;
+}
+
+TEST(FastSlam, MonocularSecondViewsDoNotWeighTheStepLength) {
+  const double epipolar = EssOfTwoStepLengths(true), full = EssOfTwoStepLengths(false);
+  std::cout << "[fastslam numbers] mono second views, true step against 1.5 times it: ESS of 2 "
+            << epipolar << " (epipolar distance), " << full << " (2-dof with the prior depth)\n";
+  EXPECT_GT(epipolar, 1.9);
+  EXPECT_LT(full, 1.5);
+}
+
 TEST(FastSlam, WritesTheBestMapAsPly) {
   Scenario sc = MakeStereoScenario(3, 0.0, 50, 2);
   FastSlamOptions options;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iostream>
 #include <stdexcept>
+#include <vector>
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
@@ -349,4 +350,34 @@ TEST(SecondView, APixelOnlyAPointBehindTheAnchorExplainsIsNotUsed) {
 }
 
 }  // namespace
+// The epipolar distance of a second view does not depend on the prior depth
+// (a setting) and measures only what is off the epipolar line; the iterated
+// update's 2-dof distance carries the prior's term.
+TEST(SecondView, EpipolarDistanceIsTheOffLinePartAndIgnoresThePriorDepth) {
+  const SecondView v;
+  const Eigen::Vector2d z = v.Pixel(v.T2, v.p_w);
+  const Eigen::Vector2d along = (v.Pixel(v.T2, 1.1 * v.p_w) - v.Pixel(v.T2, 0.9 * v.p_w)).normalized();
+  const Eigen::Vector2d normal(-along.y(), along.x());
+  const Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
+  std::vector<double> variances;
+  for (const double rho0 : {0.1, 2.0}) {
+    const Landmark l = v.Make(v.Pixel(v.T1, v.p_w), rho0);
+    const EpipolarDistance on = EpipolarDistanceOf(v.sensor, l, v.T2, z, R);
+    ASSERT_TRUE(on.valid);
+    EXPECT_NEAR(on.residual, 0.0, 1e-6) << "rho0 " << rho0;
+    EXPECT_NEAR(std::abs(on.n.dot(along)), 0.0, 1e-6);
+    // R's 1 px^2 and the anchor ray's angular variance (1 px at the anchor,
+    // larger here: camera 2 is nearer the point).
+    EXPECT_GT(on.variance, 1.0);
+    variances.push_back(on.variance);
+    EXPECT_NEAR(EpipolarDistanceOf(v.sensor, l, v.T2, z + 4.0 * along, R).residual, 0.0, 1e-6);
+    EXPECT_NEAR(std::abs(EpipolarDistanceOf(v.sensor, l, v.T2, z + 3.0 * normal, R).residual), 3.0, 1e-3);
+  }
+  EXPECT_NEAR(variances[0], variances[1], 1e-9 * variances[0]);
+  Landmark near_prior = v.Make(v.Pixel(v.T1, v.p_w), 2.0), far_prior = v.Make(v.Pixel(v.T1, v.p_w), 0.1);
+  const double d2_near = UpdateInverseDepthAtSecondView(&near_prior, v.sensor, v.T2, z, R, 13.82).mahalanobis2;
+  const double d2_far = UpdateInverseDepthAtSecondView(&far_prior, v.sensor, v.T2, z, R, 13.82).mahalanobis2;
+  EXPECT_GT(std::abs(d2_near - d2_far), 1.0) << "the 2-dof statistics hold the prior";
+}
+
 }  // namespace rsslam

@@ -43,7 +43,7 @@ bool FastSlamOptions::IsValid(std::string* error) const {
   if (num_particles < 1) return fail("num_particles must be at least 1");
   if (num_threads < 1) return fail("num_threads must be at least 1");
   if (!resampling.IsValid(error)) return false;
-  if (!(gate_chi2_2dof > 0) || !(gate_chi2_3dof > 0)) return fail("gates must be positive");
+  if (!(gate_chi2_1dof > 0) || !(gate_chi2_2dof > 0) || !(gate_chi2_3dof > 0)) return fail("gates must be positive");
   if (deletion_min_predicted < 1) return fail("deletion_min_predicted must be at least 1");
   if (!(deletion_min_ratio >= 0 && deletion_min_ratio <= 1))
     return fail("deletion_min_ratio must be in [0, 1]");
@@ -527,6 +527,12 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     // A monocular landmark seen for the second time: its depth from the two views.
     const bool second_view = options_.iterated_first_update && sensor_.kind == SensorKind::kMono &&
                              l.kind == LandmarkKind::kInverseDepth && l.num_observed <= 1;
+    // Its weight, from the prior landmark (epipolar_second_view). Not only
+    // rays that meet in front of both cameras: under noise a far point's
+    // rays meet behind them about half the time.
+    EpipolarDistance epipolar;
+    if (second_view && options_.epipolar_second_view)
+      epipolar = EpipolarDistanceOf(sensor_, l, T_w_c, z.head<2>(), noise.topLeftCorner<2, 2>());
     const EkfUpdateResult upd =
         second_view ? UpdateInverseDepthAtSecondView(&l, sensor_, T_w_c, z.head<2>(),
                                                      noise.topLeftCorner<2, 2>(), gate)
@@ -538,7 +544,12 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       continue;
     }
     // Robust likelihood: the distance counts at most `gate`.
-    result->log_likelihood += -0.5 * (std::min(upd.mahalanobis2, gate) + upd.log_det_2pi_S);
+    if (epipolar.valid)
+      result->log_likelihood +=
+          -0.5 * (std::min(epipolar.residual * epipolar.residual / epipolar.variance, options_.gate_chi2_1dof) +
+                  std::log(2 * M_PI * epipolar.variance));
+    else
+      result->log_likelihood += -0.5 * (std::min(upd.mahalanobis2, gate) + upd.log_det_2pi_S);
     if (upd.updated) {
       ++result->associated;
       ++l.num_observed;

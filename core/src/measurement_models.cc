@@ -181,6 +181,26 @@ bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& came
   return true;
 }
 
+EpipolarDistance EpipolarDistanceOf(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
+                                    const Eigen::Vector2d& z, const Eigen::Matrix2d& R, bool want_pose_jacobian) {
+  EpipolarDistance e;
+  Landmark at = landmark;
+  TriangulateInverseDepth(landmark, sensor.camera, T_w_c, z, &at.x[2]);
+  const Prediction pred = Predict(sensor, at, T_w_c, want_pose_jacobian);
+  if (!pred.valid) return e;
+  const Eigen::Matrix<double, 2, 3> Hl = pred.H_landmark.topRows<2>();
+  Eigen::Matrix3d P = at.P;
+  P.row(2).setZero();
+  P.col(2).setZero();
+  const Eigen::Vector2d h_rho = Hl.col(2);
+  if (h_rho.norm() > 0) e.n = Eigen::Vector2d(-h_rho.y(), h_rho.x()).normalized();
+  e.residual = e.n.dot(z - pred.z.head<2>());
+  e.variance = e.n.dot((Hl * P * Hl.transpose() + R) * e.n);
+  if (want_pose_jacobian) e.H_pose = pred.H_pose.topRows<2>();
+  e.valid = e.variance > 0 && std::isfinite(e.residual);
+  return e;
+}
+
 EkfUpdateResult UpdateInverseDepthAtSecondView(Landmark* landmark, const SensorModel& sensor,
                                                const SE3& T_w_c, const Eigen::Vector2d& z,
                                                const Eigen::Matrix2d& R, double gate,

@@ -17,6 +17,7 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
          {Weighting::kLikelihood, Weighting::kImportance},
          "likelihood: RS-SLAM's w *= p(z|x); importance: w *= p(z|x) p(x) / q(x)");
   b.Section("resampling", &o->resampling, BindResamplingOptions);
+  b.Field("gate_chi2_1dof", &o->gate_chi2_1dof, "robust likelihood cap, mono second views (epipolar)");
   b.Field("gate_chi2_2dof", &o->gate_chi2_2dof, "robust likelihood cap, mono");
   b.Field("gate_chi2_3dof", &o->gate_chi2_3dof, "robust likelihood cap, stereo / RGB-D");
   b.Field("deletion_min_predicted", &o->deletion_min_predicted);
@@ -29,6 +30,8 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
           "inverse depth to XYZ below this linearity index (Civera et al.)");
   b.Field("iterated_first_update", &o->iterated_first_update,
           "mono: a landmark's second view sets its depth by an iterated EKF from the two rays");
+  b.Field("epipolar_second_view", &o->epipolar_second_view,
+          "mono: a landmark's second view weighs the particle by its epipolar distance alone");
   b.Field("far_points_inverse_depth", &o->far_points_inverse_depth,
           "stereo / RGB-D points at or above linearity_threshold start in inverse depth");
   b.Field("motion_sigma_translation", &o->motion_sigma_translation, "m/s, importance prior");

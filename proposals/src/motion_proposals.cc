@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -204,15 +203,15 @@ struct PoseMeasurement {
 
 // One measurement's terms at a pose: residual r, pose Jacobian H and
 // covariance Q = H_l P H_l^T + R.
-// An epipolar measurement (mono, D = 2) is predicted at the depth
+// An epipolar measurement (mono, D = 2) is the distance to the epipolar line
+// (measurement_models.h EpipolarDistanceOf), predicted at the depth
 // triangulated from its anchor ray and z at this pose, so that the pose
 // Jacobian has the sensitivity of the point z shows (at the prior's depth
 // it is a fraction of it for a near point, and Gauss-Newton overshoots).
 // It is written in the basis (n, u) of the image, n normal to dz/drho and u
-// along it, with its u row emptied: r_u = 0, H_u = 0, Q = diag(n^T Q0 n, 1),
-// Q0 with P's depth left out. The u row then adds nothing to the update, the
-// distance or the log det, and the n row is the 1-dof distance to the
-// epipolar line.
+// along it, with its u row emptied: r_u = 0, H_u = 0, Q = diag(var_n, 1).
+// The u row then adds nothing to the update, the distance or the log det,
+// and the n row is the 1-dof distance to the epipolar line.
 template <int D>
 struct PoseTerms {
   bool valid = false;
@@ -226,12 +225,23 @@ template <int D>
 PoseTerms<D> TermsAt(const SensorModel& sensor, const FrameMeasurements& frame,
                      const PoseMeasurement& m, const SE3& T, bool want_pose_jacobian) {
   PoseTerms<D> t;
-  std::optional<Landmark> at_z;  // only for an epipolar term
   const Landmark* l = m.landmark;
-  if (D == 2 && m.epipolar) {
-    at_z = *l;
-    TriangulateInverseDepth(*l, sensor.camera, T, m.z.head<2>(), &at_z->x[2]);
-    l = &*at_z;
+  const Eigen::Matrix<double, D, D> R =
+      sensor.Noise(m.z, frame.pixel_sigma, frame.disparity_sigma).topLeftCorner<D, D>();
+  if constexpr (D == 2) {
+    if (m.epipolar) {
+      const EpipolarDistance e = EpipolarDistanceOf(sensor, *l, T, m.z.head<2>(), R, want_pose_jacobian);
+      if (!e.valid) return t;
+      t.valid = true;
+      t.r = Eigen::Vector2d(e.residual, 0.0);
+      if (want_pose_jacobian) {
+        t.H.row(0) = e.n.transpose() * e.H_pose;
+        t.H.row(1).setZero();
+      }
+      t.Q << e.variance, 0, 0, 1;
+      t.dof = 1;
+      return t;
+    }
   }
   const Prediction pred = Predict(sensor, *l, T, want_pose_jacobian);
   if (!pred.valid) return t;
@@ -239,27 +249,6 @@ PoseTerms<D> TermsAt(const SensorModel& sensor, const FrameMeasurements& frame,
   const Eigen::Matrix<double, D, 3> Hl = pred.H_landmark.topRows<D>();
   t.r = (m.z - pred.z).head<D>();
   if (want_pose_jacobian) t.H = pred.H_pose.topRows<D>();
-  const Eigen::Matrix<double, D, D> R =
-      sensor.Noise(m.z, frame.pixel_sigma, frame.disparity_sigma).topLeftCorner<D, D>();
-  if constexpr (D == 2) {
-    if (m.epipolar) {
-      Eigen::Matrix3d P = l->P;
-      P.row(2).setZero();
-      P.col(2).setZero();
-      const Eigen::Matrix2d Q0 = Hl * P * Hl.transpose() + R;
-      const Eigen::Vector2d h_rho = Hl.col(2);
-      const Eigen::Vector2d n = h_rho.norm() > 0 ? Eigen::Vector2d(-h_rho.y(), h_rho.x()).normalized()
-                                                 : Eigen::Vector2d::UnitX();
-      t.r = Eigen::Vector2d(n.dot(t.r), 0.0);
-      if (want_pose_jacobian) {
-        t.H.row(0) = n.transpose() * t.H;
-        t.H.row(1).setZero();
-      }
-      t.Q << n.dot(Q0 * n), 0, 0, 1;
-      t.dof = 1;
-      return t;
-    }
-  }
   t.Q = Hl * l->P * Hl.transpose() + R;
   return t;
 }

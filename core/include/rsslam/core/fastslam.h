@@ -60,6 +60,7 @@ struct FastSlamOptions {
   // Robust likelihood: a measurement's squared Mahalanobis distance counts at
   // most this much (chi-square 99.9% quantiles), and beyond it the landmark
   // is not updated: one outlier costs a particle a bounded factor.
+  double gate_chi2_1dof = 10.83;  // mono second views (epipolar_second_view)
   double gate_chi2_2dof = 13.82;  // mono (u, v)
   double gate_chi2_3dof = 16.27;  // stereo (uL, uR, v), RGB-D (u, v, d)
 
@@ -85,6 +86,14 @@ struct FastSlamOptions {
   // step linearised at the prior depth. rs_mono_5pt, KITTI 06, ATE Sim3,
   // median of 5 seeds: 0.21 m against 0.86 m.
   bool iterated_first_update = true;
+  // A monocular landmark's second view weighs its particle by the distance
+  // to the epipolar line alone (1 dof, measurement_models.h
+  // EpipolarDistanceOf): its prior depth (rho0 +- sigma_rho) is a setting,
+  // not a measurement, and through the full 2-dof likelihood it favoured
+  // the particles whose steps fit it. false: the iterated update's own
+  // statistics (2 dof, the prior in them). rs_mono_5pt, the demo's
+  // rendered street, ATE Sim(3), 5 seeds: see the README.
+  bool epipolar_second_view = true;
   // Stereo and RGB-D points whose first measurement has a linearity index of
   // at least linearity_threshold start in inverse depth instead of XYZ (far
   // points: Paz, Pinies, Tardos, Neira, T-RO 2008). Off by default: on the

@@ -79,6 +79,23 @@ bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const
 bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& camera, const SE3& T_w_c,
                              const Eigen::Vector2d& z, double* rho);
 
+// The distance of pixel z to the epipolar line of a monocular inverse-depth
+// landmark seen from T_w_c: the innovation's component along n, the image
+// normal to dz/drho, with variance n^T (H_l P' H_l^T + R) n, P' = P with its
+// depth left out. Predicted at the depth triangulated from the anchor ray
+// and z (the prior's when none). This is all a second view says about the
+// pose: the depth is what it measures. valid false behind the camera.
+struct EpipolarDistance {
+  bool valid = false;
+  Eigen::Vector2d n = Eigen::Vector2d::UnitX();  // unit, normal to the epipolar line
+  double residual = 0;                           // px, n^T (z - h)
+  double variance = 0;                           // px^2
+  Eigen::Matrix<double, 2, 6> H_pose = Eigen::Matrix<double, 2, 6>::Zero();  // of h, if asked
+};
+EpipolarDistance EpipolarDistanceOf(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
+                                    const Eigen::Vector2d& z, const Eigen::Matrix2d& R,
+                                    bool want_pose_jacobian = false);
+
 // The first update of a monocular inverse-depth landmark, at its second view
 // from T_w_c: an iterated EKF (Gauss-Newton on the MAP of the state given its
 // prior and z; Bell and Cathey, "The iterated Kalman filter update as a
