@@ -65,6 +65,19 @@ double WeightedMedian(std::vector<std::pair<double, double>> vw) {
   return vw.back().first;
 }
 
+// The weighted median of values whose ascending order is `order` (indices
+// into `weights`): the index of the first whose cumulative weight reaches half.
+size_t WeightedMedianIndex(const std::vector<size_t>& order, const std::vector<double>& weights) {
+  double total = 0;
+  for (size_t k : order) total += weights[k];
+  double acc = 0;
+  for (size_t k : order) {
+    acc += weights[k];
+    if (acc >= 0.5 * total) return k;
+  }
+  return order.back();
+}
+
 // A map point of one correspondence, seen from the particle's previous pose.
 struct MapPoint {
   Eigen::Vector3d X;     // in camera 1
@@ -129,7 +142,9 @@ std::vector<ScaleEstimate> EstimateParticleScales(const Particle& particle, cons
     double s, var_angle, var_depth;
   };
   std::vector<Sample> samples;
-  std::vector<std::pair<double, double>> scales, dev;
+  std::vector<size_t> order;
+  std::vector<double> weights;
+  std::vector<std::pair<double, double>> dev;
   for (const ScaleRays::Hypothesis& h : rays.hypotheses) {
     const Eigen::Vector3d& t = h.t_1_2;
     samples.clear();
@@ -155,20 +170,25 @@ std::vector<ScaleEstimate> EstimateParticleScales(const Particle& particle, cons
       // is biased low, frame after frame (4.5% on the test's noisy map, 1.6%
       // this way; part of KITTI 06 mono's scale loss). So it is evaluated at a
       // first estimate that ignores it.
-      scales.clear();
-      for (const Sample& x : samples) scales.emplace_back(x.s, 1.0 / x.var_angle);
-      const double s0 = WeightedMedian(scales);
+      // Ordered once by s_i: both weighted medians of s_i scan that order.
+      order.resize(samples.size());
+      for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+      std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return samples[a].s < samples[b].s; });
+      weights.clear();
+      for (const Sample& x : samples) weights.push_back(1.0 / x.var_angle);
+      const double s0 = samples[WeightedMedianIndex(order, weights)].s;
       double weight_sum = 0;
       for (size_t k = 0; k < samples.size(); ++k) {
-        scales[k].second = 1.0 / (samples[k].var_angle + samples[k].var_depth * s0 * s0);
-        weight_sum += scales[k].second;
+        weights[k] = 1.0 / (samples[k].var_angle + samples[k].var_depth * s0 * s0);
+        weight_sum += weights[k];
       }
-      e.scale = WeightedMedian(scales);
+      e.scale = samples[WeightedMedianIndex(order, weights)].s;
       // Robust std of the weighted median: 1.4826 times the weighted MAD of the
       // normalised residuals over sqrt(sum of weights).
       dev.clear();
-      for (const auto& [s_i, w] : scales) dev.emplace_back(std::abs(s_i - e.scale) * std::sqrt(w), w);
-      const double mad = 1.4826 * WeightedMedian(dev);
+      for (size_t k = 0; k < samples.size(); ++k)
+        dev.emplace_back(std::abs(samples[k].s - e.scale) * std::sqrt(weights[k]), weights[k]);
+      const double mad = 1.4826 * WeightedMedian(std::move(dev));
       e.sigma = std::max(options.min_relative_sigma * std::abs(e.scale), mad / std::sqrt(weight_sum));
       e.source = ScaleSource::kMap;
     }
