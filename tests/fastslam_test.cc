@@ -790,11 +790,13 @@ TEST(FastSlam, MonocularSecondViewSetsNearDepths) {
   EXPECT_GT(one_step, 2 * iterated);
 }
 
-// Particle 0 steps the true motion, every other one the true rotation and
-// `stretch` times the true translation: the same epipolar geometry.
+// Particle 0 steps the true motion, every other one `stretch` times the
+// true translation (the same epipolar geometry) and the true rotation turned
+// by `yaw_rad` about the camera's y axis (another one).
 class StretchedStepProposal : public Proposal {
  public:
-  StretchedStepProposal(Trajectory truth, double stretch) : truth_(std::move(truth)), stretch_(stretch) {}
+  StretchedStepProposal(Trajectory truth, double stretch, double yaw_rad = 0)
+      : truth_(std::move(truth)), stretch_(stretch), yaw_(yaw_rad) {}
   std::string name() const override { return "stretched_step"; }
   void Prepare(const ProposalContext& context) override {
     const SE3& a = truth_.at(static_cast<size_t>(context.previous_frame->frame_index)).T_w_c;
@@ -804,13 +806,15 @@ class StretchedStepProposal : public Proposal {
   PoseSample Sample(const ParticleView& view, CounterRng&) const override {
     PoseSample sample;
     const double s = view.index == 0 ? 1.0 : stretch_;
-    sample.T_w_c = view.particle->T_w_c * SE3(T_prev_cur_.rotation(), s * T_prev_cur_.translation());
+    const Eigen::Matrix3d yaw =
+        Eigen::AngleAxisd(view.index == 0 ? 0.0 : yaw_, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    sample.T_w_c = view.particle->T_w_c * SE3(T_prev_cur_.rotation() * yaw, s * T_prev_cur_.translation());
     return sample;
   }
 
  private:
   Trajectory truth_;
-  double stretch_;
+  double stretch_, yaw_;
   SE3 T_prev_cur_;
 };
 
@@ -819,12 +823,14 @@ class StretchedStepProposal : public Proposal {
 // as the true one (the points' depths are what the second view measures),
 // so the two particles keep equal weights. With the iterated update's 2-dof
 // statistics the prior depth (rho0 +- sigma_rho, a setting) picks one.
-double EssOfTwoStepLengths(bool epipolar) {
+// A turn of 0.3 deg (2.6 px at the 500 px focal length) moves every epipolar line:
+// that the epipolar weight does see.
+double EssOfTwoStepLengths(bool epipolar, double yaw_rad = 0) {
   Scenario sc = MakeScenario(SensorKind::kMono, 5, 0.0, 300, 9);
   FastSlamOptions options;
   options.num_particles = 2;
   options.epipolar_second_view = epipolar;
-  FastSlam slam(options, sc.sensor, std::make_shared<StretchedStepProposal>(sc.truth, 1.5));
+  FastSlam slam(options, sc.sensor, std::make_shared<StretchedStepProposal>(sc.truth, 1.5, yaw_rad));
   slam.Initialize(sc.truth[0].T_w_c);
   slam.Step(sc.sim->Frame(0));
   return slam.Step(sc.sim->Frame(4)).ess;
@@ -836,6 +842,9 @@ TEST(FastSlam, MonocularSecondViewsDoNotWeighTheStepLength) {
             << epipolar << " (epipolar distance), " << full << " (2-dof with the prior depth)\n";
   EXPECT_GT(epipolar, 1.9);
   EXPECT_LT(full, 1.5);
+  const double turned = EssOfTwoStepLengths(true, 0.3 * M_PI / 180.0);
+  std::cout << "[fastslam numbers] the long step turned by 0.3 deg as well: ESS " << turned << "\n";
+  EXPECT_LT(turned, 1.1);
 }
 
 TEST(FastSlam, WritesTheBestMapAsPly) {

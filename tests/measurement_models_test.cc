@@ -378,6 +378,9 @@ TEST(SecondView, EpipolarDistanceIsTheOffLinePartAndIgnoresThePriorDepth) {
   const double d2_near = UpdateInverseDepthAtSecondView(&near_prior, v.sensor, v.T2, z, R, 13.82).mahalanobis2;
   const double d2_far = UpdateInverseDepthAtSecondView(&far_prior, v.sensor, v.T2, z, R, 13.82).mahalanobis2;
   EXPECT_GT(std::abs(d2_near - d2_far), 1.0) << "the 2-dof statistics hold the prior";
+  Landmark xyz = v.Make(v.Pixel(v.T1, v.p_w));
+  xyz.kind = LandmarkKind::kXyz;
+  EXPECT_THROW(EpipolarDistanceOf(v.sensor, xyz, v.T2, z, R), std::invalid_argument);
 }
 
 }  // namespace rsslam

@@ -335,6 +335,19 @@ ScaleRays TrueMotionScaleRays(const Scene& scene, SE3* T_1_2) {
   return rays;
 }
 
+// A particle at frame 0's true pose whose map holds the true points of `rays`.
+Particle ParticleWithTrueMap(const Scene& scene, const ScaleRays& rays) {
+  Particle p;
+  p.T_w_c = scene.truth[0].T_w_c;
+  for (int64_t id : rays.landmark_ids) {
+    Landmark l;
+    l.x = scene.sim->points_w()[id];
+    l.P = Eigen::Matrix3d::Identity() * 1e-4;
+    p.map.Set(id, l);
+  }
+  return p;
+}
+
 // The scale of the single hypothesis in `rays`.
 ScaleEstimate EstimateParticleScale(const Particle& p, const ScaleRays& rays, double dt,
                                     const MonocularScaleOptions& o) {
@@ -351,14 +364,7 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
   SE3 T_1_2;
   const ScaleRays depths = TrueMotionScaleRays(scene, &T_1_2);
   ASSERT_GT(depths.landmark_ids.size(), 10u);
-  Particle p;
-  p.T_w_c = scene.truth[0].T_w_c;
-  for (int64_t id : depths.landmark_ids) {
-    Landmark l;
-    l.x = scene.sim->points_w()[id];
-    l.P = Eigen::Matrix3d::Identity() * 1e-4;
-    p.map.Set(id, l);
-  }
+  const Particle p = ParticleWithTrueMap(scene, depths);
   MonocularScaleOptions o;
   o.sigma_angle = 1.0 / scene.sensor.camera.fx;
   const ScaleEstimate e = EstimateParticleScale(p, depths, 0.05, o);
@@ -381,7 +387,8 @@ TEST(MonocularScale, MapRatioGivesTheTrueBaseline) {
 // A mixture may hold a hypothesis that is not a noise variant of the best
 // one (on KITTI's forward motion: a sideways translation with 10 deg of
 // yaw). Each hypothesis is scaled by its own triangulation, so the true one
-// keeps the true scale when the wrong one ranks first.
+// keeps the true scale when a wrong one ranks first, and the wrong one gets
+// the scale its own rays give (here a direction 20 deg off).
 TEST(MonocularScale, EachHypothesisIsScaledByItsOwnTriangulation) {
   const Scene scene = MakeScene(SensorKind::kMono, TrajectoryProfile::kSmooth, 2, 4);
   SE3 T_1_2;
@@ -394,17 +401,11 @@ TEST(MonocularScale, EachHypothesisIsScaledByItsOwnTriangulation) {
   std::vector<int> all(n);
   for (size_t i = 0; i < n; ++i) all[i] = static_cast<int>(i);
   ScaleRays rays = MakeScaleRays(truth_rays.bearings_1, truth_rays.landmark_ids);
-  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  AddScaleHypothesis(&rays, f2, T_1_2.rotation() * yaw, Eigen::Vector3d::UnitX(), all);  // wrong, first
+  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(20.0 * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d t_wrong = tilt * T_1_2.translation().normalized();
+  AddScaleHypothesis(&rays, f2, T_1_2.rotation(), t_wrong, all);  // wrong, first
   AddScaleHypothesis(&rays, f2, T_1_2.rotation(), T_1_2.translation().normalized(), all);
-  Particle p;
-  p.T_w_c = scene.truth[0].T_w_c;
-  for (int64_t id : rays.landmark_ids) {
-    Landmark l;
-    l.x = scene.sim->points_w()[id];
-    l.P = Eigen::Matrix3d::Identity() * 1e-4;
-    p.map.Set(id, l);
-  }
+  const Particle p = ParticleWithTrueMap(scene, rays);
   MonocularScaleOptions o;
   o.sigma_angle = 1.0 / scene.sensor.camera.fx;
   const std::vector<ScaleEstimate> e = EstimateParticleScales(p, rays, 0.05, o);
@@ -415,7 +416,8 @@ TEST(MonocularScale, EachHypothesisIsScaledByItsOwnTriangulation) {
   EXPECT_EQ(e[1].source, ScaleSource::kMap);
   EXPECT_NEAR(e[1].scale, truth, 0.05 * truth);
   EXPECT_NEAR(e[1].scale, EstimateParticleScale(p, truth_rays, 0.05, o).scale, 1e-12);
-  EXPECT_GT(std::abs(e[0].scale - truth), 0.2 * truth) << "the wrong hypothesis's triangulation";
+  EXPECT_EQ(e[0].source, ScaleSource::kMap) << "the wrong hypothesis's own triangulation";
+  EXPECT_GT(std::abs(e[0].scale - truth), 0.05 * truth);
 }
 
 // Map depths with a symmetric relative error (15%, as the map says): the

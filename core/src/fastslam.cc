@@ -527,12 +527,19 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     // A monocular landmark seen for the second time: its depth from the two views.
     const bool second_view = options_.iterated_first_update && sensor_.kind == SensorKind::kMono &&
                              l.kind == LandmarkKind::kInverseDepth && l.num_observed <= 1;
-    // Its weight, from the prior landmark (epipolar_second_view). Not only
-    // rays that meet in front of both cameras: under noise a far point's
-    // rays meet behind them about half the time.
-    EpipolarDistance epipolar;
-    if (second_view && options_.epipolar_second_view)
-      epipolar = EpipolarDistanceOf(sensor_, l, T_w_c, z.head<2>(), noise.topLeftCorner<2, 2>());
+    // Its weight, from the prior landmark (epipolar_second_view); whether
+    // the landmark is updated stays the iterated update's own test. Every
+    // second view weighs so, in every particle: keeping the 2-dof statistics
+    // where the prior depth hardly spreads along the line (a standstill, a
+    // far point) made the dimension depend on the particle's step, and the
+    // particles that moved gained (a static camera drifted 13 cm in
+    // DegenerateRun.StaticCameraIsReportedAsStandstillAndStaysPut). Not only
+    // rays that meet in front of both cameras either: under noise a far
+    // point's rays meet behind them about half the time.
+    const EpipolarDistance epipolar =
+        second_view && options_.epipolar_second_view
+            ? EpipolarDistanceOf(sensor_, l, T_w_c, z.head<2>(), noise.topLeftCorner<2, 2>())
+            : EpipolarDistance();
     const EkfUpdateResult upd =
         second_view ? UpdateInverseDepthAtSecondView(&l, sensor_, T_w_c, z.head<2>(),
                                                      noise.topLeftCorner<2, 2>(), gate)
@@ -544,6 +551,10 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       continue;
     }
     // Robust likelihood: the distance counts at most `gate`.
+    // A second view gated in one particle stays one there and weighs with 1
+    // dof next frame, where the others pay 2 for that landmark. Charging the
+    // 1-dof term the expected cost of the missing dimension (1 + log 2 pi
+    // R_uu) was measured and not kept (the README, FastSLAM core).
     if (epipolar.valid)
       result->log_likelihood +=
           -0.5 * (std::min(epipolar.residual * epipolar.residual / epipolar.variance, options_.gate_chi2_1dof) +

@@ -183,6 +183,8 @@ bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& came
 
 EpipolarDistance EpipolarDistanceOf(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
                                     const Eigen::Vector2d& z, const Eigen::Matrix2d& R, bool want_pose_jacobian) {
+  if (landmark.kind != LandmarkKind::kInverseDepth || sensor.kind != SensorKind::kMono)
+    throw std::invalid_argument("EpipolarDistanceOf: needs an inverse-depth landmark and a monocular sensor");
   EpipolarDistance e;
   Landmark at = landmark;
   TriangulateInverseDepth(landmark, sensor.camera, T_w_c, z, &at.x[2]);

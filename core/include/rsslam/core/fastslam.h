@@ -59,7 +59,8 @@ struct FastSlamOptions {
 
   // Robust likelihood: a measurement's squared Mahalanobis distance counts at
   // most this much (chi-square 99.9% quantiles), and beyond it the landmark
-  // is not updated: one outlier costs a particle a bounded factor.
+  // is not updated: one outlier costs a particle a bounded factor. The 1-dof
+  // cap bounds the epipolar weight only (epipolar_second_view).
   double gate_chi2_1dof = 10.83;  // mono second views (epipolar_second_view)
   double gate_chi2_2dof = 13.82;  // mono (u, v)
   double gate_chi2_3dof = 16.27;  // stereo (uL, uR, v), RGB-D (u, v, d)
@@ -90,9 +91,10 @@ struct FastSlamOptions {
   // to the epipolar line alone (1 dof, measurement_models.h
   // EpipolarDistanceOf): its prior depth (rho0 +- sigma_rho) is a setting,
   // not a measurement, and through the full 2-dof likelihood it favoured
-  // the particles whose steps fit it. false: the iterated update's own
-  // statistics (2 dof, the prior in them). rs_mono_5pt, the demo's
-  // rendered street, ATE Sim(3), 5 seeds: see the README.
+  // the particles whose steps fit it. Whether the landmark is updated is
+  // still the iterated update's test (gate_chi2_2dof, the prior in it);
+  // only with iterated_first_update. false: the update's own statistics
+  // (2 dof). rs_mono_5pt, ATE Sim(3): see the README.
   bool epipolar_second_view = true;
   // Stereo and RGB-D points whose first measurement has a linearity index of
   // at least linearity_threshold start in inverse depth instead of XYZ (far

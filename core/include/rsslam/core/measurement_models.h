@@ -84,7 +84,9 @@ bool TriangulateInverseDepth(const Landmark& landmark, const PinholeCamera& came
 // normal to dz/drho, with variance n^T (H_l P' H_l^T + R) n, P' = P with its
 // depth left out. Predicted at the depth triangulated from the anchor ray
 // and z (the prior's when none). This is all a second view says about the
-// pose: the depth is what it measures. valid false behind the camera.
+// pose: the depth is what it measures. valid false behind the camera. Where
+// the baseline is near zero, n is set by noise (UnitX at exactly zero).
+// Throws unless the landmark is inverse depth and the sensor monocular.
 struct EpipolarDistance {
   bool valid = false;
   Eigen::Vector2d n = Eigen::Vector2d::UnitX();  // unit, normal to the epipolar line
