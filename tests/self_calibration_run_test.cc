@@ -102,11 +102,15 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
   EXPECT_LT(Number(calibrated, "ate_se3.rmse"), Number(plain, "ate_se3.rmse"));
 }
 
-// With the pass's seed 4 the inlier rounds on KITTI 01 end in a cycle (0.988
-// and 1.007 px in turn from round 6 on); before the cycle was recognised the
-// estimate was refused as not converged, and the run kept the published
-// calibration (14% too long).
-TEST(SelfCalibrationRun, AlternatingInlierRoundsStillGiveAnEstimate) {
+// The pass's inlier rounds on KITTI 01 with seed 4. With the refinements'
+// earlier damping (a single Levenberg lambda, before session 21) they ended
+// in a cycle, 0.988 and 1.007 px in turn from round 6 on, which the pass
+// must take as converged (the midpoint) rather than refuse and keep the
+// published calibration, 14% too long. With Marquardt's damping no seed of
+// 1-70 cycles any more (4-8 rounds, 0.87-1.04 px), so this run no longer
+// reaches the cycle branch; it still checks that seed's pass converges to
+// the offset the other seeds find.
+TEST(SelfCalibrationRun, PassWithSeedFourConvergesToTheOtherSeedsOffset) {
   RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
   TempDir tmp;
   const Json m = RunAndReadMetrics("dataset: {kind: kitti, path: " + kitti.string() +
@@ -118,9 +122,9 @@ TEST(SelfCalibrationRun, AlternatingInlierRoundsStillGiveAnEstimate) {
                                    tmp.path() / "run");
   EXPECT_TRUE(m.FindPath("self_calibration.converged")->AsBool());
   EXPECT_TRUE(m.FindPath("self_calibration.success")->AsBool());
-  EXPECT_GT(Number(m, "self_calibration.rounds"), 6);
   const double offset = Number(m, "self_calibration.disparity_offset_px");
-  EXPECT_NEAR(offset, 0.997, 0.02);
+  EXPECT_GT(offset, 0.85);
+  EXPECT_LT(offset, 1.05);
 }
 
 // A flat profile's std is unbounded; the cache entry writes it as null and

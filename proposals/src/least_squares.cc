@@ -47,18 +47,22 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
   p.residuals(zero, &r);
   double cost = 0.5 * r.squaredNorm();
   summary.initial_cost = cost;
-  double lambda = -1;
+  double lambda = 1e-4;
   bool recompute = true;
   Eigen::MatrixXd H;
-  Eigen::VectorXd g;
+  Eigen::VectorXd g, damping;
   for (int it = 0; it < max_iterations; ++it) {
     if (recompute) {
       NormalEquations(p, r, &H, &g);
-      if (lambda < 0) lambda = 1e-4 * std::max(1e-12, H.diagonal().maxCoeff());
+      // Marquardt's damping, lambda diag(H) (Marquardt 1963; More 1978): each
+      // parameter relative to its own curvature. With one lambda for all, as
+      // before, KITTI's weak translation direction (curvature 1e-5 of the
+      // rotation's) stayed frozen for the first 3-4 steps of every refinement.
+      damping = H.diagonal().cwiseMax(1e-12 * std::max(1e-12, H.diagonal().maxCoeff()));
       recompute = false;
     }
     Eigen::MatrixXd A = H;
-    A.diagonal().array() += lambda;
+    A.diagonal() += lambda * damping;
     const Eigen::VectorXd step = A.ldlt().solve(-g);
     if (!step.allFinite()) break;
     Eigen::VectorXd r_new;
@@ -72,8 +76,13 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
       cost = new_cost;
       lambda = std::max(lambda / 10, 1e-12);
       recompute = true;
-      // A relative decrease below 1e-6 moves the model far less than the image noise does.
-      if (gain < 1e-6 * cost || step.norm() < 1e-10) break;
+      // Converged when the step is statistically nothing: near the optimum
+      // gain = 0.5 d^T J^T J d, so gain < 1e-3 sigma^2 is a step of under
+      // 0.045 of the estimate's standard deviation (Mahalanobis, at the
+      // covariance below); on KITTI the 5-point refinements converge
+      // linearly (ratio 0.3-0.5) and spent their last 2-3 steps there. The
+      // relative test covers problems whose residuals are not in sigma's units.
+      if (gain < 1e-3 * sigma * sigma || gain < 1e-6 * cost || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
       if (lambda > 1e12) break;

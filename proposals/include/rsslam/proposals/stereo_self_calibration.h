@@ -66,7 +66,8 @@ struct DisparityOffsetOptions {
   int refine_iterations = 10;    // Levenberg-Marquardt iterations of each motion refinement
   int min_points = 10;           // a pair with fewer inliers is not used
   // Inlier selection at the last estimate, then the profile again; KITTI 01
-  // needs 4-6 rounds, and 9 to show a two-value cycle (pass seed 4).
+  // needs 4-8 rounds, and needed 9 to show a two-value cycle (pass seed 4,
+  // with the single-lambda damping of the refinements before session 21).
   int max_rounds = 10;
   // An estimate less precise than this is reported but not used (success
   // false): a scene whose points lie at one depth barely constrains it
