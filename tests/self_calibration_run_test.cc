@@ -107,10 +107,10 @@ TEST(SelfCalibrationRun, KittiHighwayOffsetBringsTheScaleBack) {
 // in a cycle, 0.988 and 1.007 px in turn from round 6 on, which the pass
 // must take as converged (the midpoint) rather than refuse and keep the
 // published calibration, 14% too long. With Marquardt's damping no seed of
-// 1-70 cycles any more (4-8 rounds, 0.87-1.04 px), so this run no longer
-// reaches the cycle branch; it still checks that seed's pass converges to
-// the offset the other seeds find.
-TEST(SelfCalibrationRun, PassWithSeedFourConvergesToTheOtherSeedsOffset) {
+// 1-70 cycles any more (4-8 rounds, 0.87-1.04 px; seed 4: 6 rounds, 0.978),
+// so this run no longer reaches the cycle branch; it still checks that the
+// seed's pass converges, to its offset of now.
+TEST(SelfCalibrationRun, PassWithSeedFourConverges) {
   RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
   TempDir tmp;
   const Json m = RunAndReadMetrics("dataset: {kind: kitti, path: " + kitti.string() +
@@ -123,8 +123,7 @@ TEST(SelfCalibrationRun, PassWithSeedFourConvergesToTheOtherSeedsOffset) {
   EXPECT_TRUE(m.FindPath("self_calibration.converged")->AsBool());
   EXPECT_TRUE(m.FindPath("self_calibration.success")->AsBool());
   const double offset = Number(m, "self_calibration.disparity_offset_px");
-  EXPECT_GT(offset, 0.85);
-  EXPECT_LT(offset, 1.05);
+  EXPECT_NEAR(offset, 0.978, 0.02);
 }
 
 // A flat profile's std is unbounded; the cache entry writes it as null and

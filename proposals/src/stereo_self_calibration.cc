@@ -217,8 +217,9 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
     }
     // Two rounds in a row back where they were two rounds before: the
     // inliers alternate between two sets (KITTI 01, pass seed 4, with the
-    // refinements' earlier damping: 0.988 and 1.007 px from round 6 on). The midpoint counts as converged if the two
-    // are closer than the std (tested below).
+    // refinements' earlier damping: 0.988 and 1.007 px from round 6 on).
+    // The midpoint counts as converged if the two are closer than the std
+    // (tested below).
     if (r >= 3 && near(r, r - 2) && near(r - 1, r - 3)) {
       cycle_px = std::abs(estimates[r] - estimates[r - 1]);
       estimate = 0.5 * (estimates[r] + estimates[r - 1]);
