@@ -263,5 +263,34 @@ TEST(StereoSelfCalibration, OptionsAreChecked) {
   EXPECT_NE(error.find("max_frame_gap"), std::string::npos) << error;
 }
 
+// The rounds' stopping rule. The two-value cycle is what KITTI 01 gave with
+// pass seed 4 before session 21 (0.988 and 1.007 px in turn from round 6 on):
+// refusing it kept the published calibration, 14% too long. No seed of 1-70
+// reaches it with the present refinements, so it is tested here directly.
+TEST(StereoSelfCalibration, RoundsThatAlternateBetweenTwoEstimatesConvergeToTheirMidpoint) {
+  const double tol = DisparityOffsetOptions().tolerance_px;
+  std::vector<double> rounds = {0.70, 0.90, 0.970, 0.988, 1.007, 0.988};
+  for (size_t n = 1; n <= rounds.size(); ++n) {
+    const std::vector<double> so_far(rounds.begin(), rounds.begin() + n);
+    EXPECT_FALSE(CheckRoundsConvergence(so_far, tol).converged) << n << " rounds";
+  }
+  rounds.push_back(1.007);
+  const RoundsConvergence c = CheckRoundsConvergence(rounds, tol);
+  EXPECT_TRUE(c.converged);
+  EXPECT_NEAR(c.estimate, 0.9975, 1e-12);
+  EXPECT_NEAR(c.cycle_px, 0.019, 1e-12);
+}
+
+TEST(StereoSelfCalibration, RoundsConvergeWhenTheLastTwoAgree) {
+  const double tol = DisparityOffsetOptions().tolerance_px;
+  const RoundsConvergence c = CheckRoundsConvergence({0.70, 0.90, 0.95, 0.953}, tol);
+  EXPECT_TRUE(c.converged);
+  EXPECT_EQ(c.estimate, 0.953);
+  EXPECT_EQ(c.cycle_px, 0);
+  EXPECT_FALSE(CheckRoundsConvergence({0.70, 0.90, 0.95, 0.96}, tol).converged);
+  EXPECT_FALSE(CheckRoundsConvergence({0.90}, tol).converged);
+  EXPECT_FALSE(CheckRoundsConvergence({}, tol).converged);
+}
+
 }  // namespace
 }  // namespace rsslam

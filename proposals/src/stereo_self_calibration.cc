@@ -166,6 +166,30 @@ double MinimiseProfile(const std::vector<CalibrationPair>& pairs, const StereoRi
 
 }  // namespace
 
+RoundsConvergence CheckRoundsConvergence(const std::vector<double>& estimates, double tolerance_px) {
+  RoundsConvergence c;
+  const size_t n = estimates.size();
+  if (n == 0) return c;
+  c.estimate = estimates.back();
+  auto near = [&](size_t a, size_t b) { return std::abs(estimates[a] - estimates[b]) < tolerance_px; };
+  const size_t r = n - 1;
+  if (r >= 1 && near(r, r - 1)) {
+    c.converged = true;
+    return c;
+  }
+  // Two rounds in a row back where they were two rounds before: the
+  // inliers alternate between two sets (KITTI 01, pass seed 4, with the
+  // refinements' earlier damping: 0.988 and 1.007 px from round 6 on).
+  // The midpoint counts as converged; EstimateDisparityOffset refuses it if
+  // the two are further apart than the std.
+  if (r >= 3 && near(r, r - 2) && near(r - 1, r - 3)) {
+    c.cycle_px = std::abs(estimates[r] - estimates[r - 1]);
+    c.estimate = 0.5 * (estimates[r] + estimates[r - 1]);
+    c.converged = true;
+  }
+  return c;
+}
+
 DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPairs>& input,
                                                 const StereoRig& rig,
                                                 const DisparityOffsetOptions& o) {
@@ -198,9 +222,6 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
   std::vector<double> estimates;  // of the rounds so far
   double estimate = 0;
   double cycle_px = 0;  // the two estimates' distance when the rounds alternate
-  auto near = [&](size_t a, size_t b) {
-    return std::abs(estimates[a] - estimates[b]) < o.tolerance_px;
-  };
   for (e.rounds = 1; e.rounds <= o.max_rounds; ++e.rounds) {
     pairs = SelectInliers(usable, rig, o, estimate);
     if (pairs.empty()) {
@@ -210,19 +231,10 @@ DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPai
     }
     estimate = MinimiseProfile(pairs, rig, o, e.rounds == 1, estimate);
     estimates.push_back(estimate);
-    const size_t r = estimates.size() - 1;
-    if (r >= 1 && near(r, r - 1)) {
-      e.converged = true;
-      break;
-    }
-    // Two rounds in a row back where they were two rounds before: the
-    // inliers alternate between two sets (KITTI 01, pass seed 4, with the
-    // refinements' earlier damping: 0.988 and 1.007 px from round 6 on).
-    // The midpoint counts as converged if the two are closer than the std
-    // (tested below).
-    if (r >= 3 && near(r, r - 2) && near(r - 1, r - 3)) {
-      cycle_px = std::abs(estimates[r] - estimates[r - 1]);
-      estimate = 0.5 * (estimates[r] + estimates[r - 1]);
+    const RoundsConvergence c = CheckRoundsConvergence(estimates, o.tolerance_px);
+    if (c.converged) {
+      estimate = c.estimate;
+      cycle_px = c.cycle_px;
       e.converged = true;
       break;
     }

@@ -119,6 +119,17 @@ struct DisparityOffsetEstimate {
   double rms_at_offset_px = 0;
 };
 
+// Whether the inlier rounds have converged, from their estimates so far
+// (oldest first): the last two within tolerance_px (estimate: the last), or
+// the last four alternating between two values (estimate: their midpoint,
+// cycle_px: the two values' distance). EstimateDisparityOffset's stopping rule.
+struct RoundsConvergence {
+  bool converged = false;
+  double estimate = 0;
+  double cycle_px = 0;  // 0 unless the rounds alternate
+};
+RoundsConvergence CheckRoundsConvergence(const std::vector<double>& estimates, double tolerance_px);
+
 DisparityOffsetEstimate EstimateDisparityOffset(const std::vector<StereoPointPairs>& pairs,
                                                 const StereoRig& rig,
                                                 const DisparityOffsetOptions& options);
