@@ -80,8 +80,13 @@ LeastSquaresSummary SolveLeastSquares(const LeastSquaresProblem& p, int max_iter
       // gain = 0.5 d^T J^T J d, so gain < 1e-3 sigma^2 is a step of under
       // 0.045 of the estimate's standard deviation (Mahalanobis, at the
       // covariance below); on KITTI the 5-point refinements converge
-      // linearly (ratio 0.3-0.5) and spent their last 2-3 steps there. The
-      // relative test covers problems whose residuals are not in sigma's units.
+      // linearly (ratio 0.3-0.5) and spent their last 2-3 steps there. It
+      // needs residuals in sigma's units (every caller's are pixels). The
+      // older relative test only adds stops, where the cost exceeds 1e3
+      // sigma^2. After rejected steps a heavily damped step can gain little
+      // short of the optimum; the 50% mismatch runs of `rsslam bench
+      // proposals` did not suffer (rs_stereo_3pt 0.96 -> 0.97% of the path,
+      // rs_mono_5pt 2.13 -> 0.65%), unlike stereo_two_view.cc's Huber runs.
       if (gain < 1e-3 * sigma * sigma || gain < 1e-6 * cost || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;

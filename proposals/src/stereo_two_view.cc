@@ -165,9 +165,10 @@ StereoTwoViewResult RefineStereoTwoView(const std::vector<Eigen::Vector3d>& z_1,
       cost = new_cost;
       lambda = std::max(lambda / 10, 1e-12);
       relinearise = true;
-      // As SolveLeastSquares: a relative decrease below 1e-6 is far below the
-      // noise. (A gain below 1e-3 sigma^2 stopped the Huber-weighted runs of
-      // many wrong matches, which converge linearly, too early.)
+      // A relative decrease below 1e-6 is far below the noise. (A gain below
+      // 1e-3 sigma^2, SolveLeastSquares' test since session 21, stopped the
+      // Huber-weighted runs of many wrong matches here, which converge
+      // linearly, too early.)
       if (gain < 1e-6 * cost || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
