@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cmath>
+#include <iostream>
 #include <random>
 
 #include "rsslam/core/errors.h"
@@ -431,6 +433,73 @@ TEST(HypothesisEngine, MeasuredNoiseTellsSlowMotionFromPureRotation) {
   EXPECT_EQ(EstimateRelativePose(slow.f_1, slow.f_2, 500.0, options).report.degeneracy,
             RansacDegeneracy::kLowParallax)
       << "the support rule at 2 px no longer calls the slow motion a rotation";
+}
+
+// GRIC (EssentialAgainstRotationGric) tells a slow sideways motion from a
+// pure rotation where the rotation-compensated parallax cannot: 7.5 cm among
+// points 4-12 m away at 1 px (the simulator's 1.5 m/s at 20 Hz). A rotation
+// fitted to all the points absorbs most of the translation's flow and leaves
+// a parallax under the no-parallax thresholds (2.5 and 4.5 sigma), but
+// explains the points worse than the essential matrix does, by more than
+// the essential matrix's extra ln 4 a point. Under a pure rotation GRIC
+// prefers the rotation.
+TEST(HypothesisEngine, GricPrefersTheEssentialMatrixForSlowSidewaysMotionOnly) {
+  constexpr double kFocal = 500.0, kSigma = 1.0;
+  RelativePoseEngineOptions thresholds_at;
+  thresholds_at.min_parallax_deg = 0;
+  thresholds_at.min_parallax_p90_deg = 0;
+  thresholds_at.min_parallax_sigmas = 2.5;
+  thresholds_at.min_parallax_p90_sigmas = 4.5;
+  const ParallaxQuantiles thresholds = NoParallaxThresholds(thresholds_at, kSigma, kFocal);
+  struct Case {
+    const char* name;
+    SE3 T_1_2;
+    bool rotation_preferred;
+  };
+  const Eigen::Matrix3d R = ExpSO3(Eigen::Vector3d(0.01, -0.02, 0.005));
+  for (const Case& c : {Case{"sideways", SE3(R, Eigen::Vector3d(0.075, 0, 0)), false},
+                        Case{"rotation", SE3(R, Eigen::Vector3d::Zero()), true}}) {
+    const auto pair = testing::MakeSyntheticPair(c.T_1_2, 150, 0.0, kSigma, 43);
+    const FivePointEstimator five(&pair.f_1, &pair.f_2, kFocal);
+    const RotationOnlyEstimator rotation(&pair.f_1, &pair.f_2, kFocal);
+    std::vector<int> all(pair.f_1.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    Eigen::Matrix3d R_fit = Eigen::Matrix3d::Identity();
+    ASSERT_TRUE(rotation.Refine(all, kSigma, 20, &R_fit, nullptr)) << c.name;
+    const ParallaxQuantiles parallax = MeasureParallax(pair.f_1, pair.f_2, R_fit, all);
+    EXPECT_TRUE(NoParallax(parallax, thresholds))
+        << c.name << ": the pair no longer tests GRIC, median " << parallax.median_deg
+        << " deg, 90th percentile " << parallax.p90_deg;
+    RelativePose truth;
+    truth.R_1_2 = c.T_1_2.rotation();
+    truth.t_1_2 = c.T_1_2.translation().norm() > 0 ? c.T_1_2.translation().normalized()
+                                                   : Eigen::Vector3d::UnitX();
+    const MotionModelGric gric =
+        EssentialAgainstRotationGric(five, truth.Essential(), rotation, R_fit, all, kSigma);
+    std::cout << c.name << ": GRIC rotation " << gric.rotation << ", essential " << gric.essential
+              << "; rotation-compensated parallax median " << parallax.median_deg << " deg\n";
+    EXPECT_EQ(gric.rotation < gric.essential, c.rotation_preferred) << c.name;
+  }
+  // The criterion's terms: n d ln r + k ln(r n) when every residual is zero,
+  // and each residual capped at 2 (r - d).
+  const std::vector<int> none;
+  const auto pair = testing::MakeSyntheticPair(SE3(R, Eigen::Vector3d::Zero()), 10, 0.0, 0.0, 44);
+  const FivePointEstimator five(&pair.f_1, &pair.f_2, kFocal);
+  const RotationOnlyEstimator rotation(&pair.f_1, &pair.f_2, kFocal);
+  std::vector<int> all(10);
+  for (int i = 0; i < 10; ++i) all[i] = i;
+  RelativePose far;  // a translation no point fits: every residual capped
+  far.R_1_2 = R.transpose();
+  far.t_1_2 = Eigen::Vector3d::UnitY();
+  const MotionModelGric exact = EssentialAgainstRotationGric(five, far.Essential(), rotation, R, all, 1.0);
+  EXPECT_NEAR(exact.rotation, 2 * 10 * std::log(4.0) + 3 * std::log(40.0), 1e-6);
+  const MotionModelGric capped =
+      EssentialAgainstRotationGric(five, far.Essential(), rotation, R.transpose(), all, 1e-3);
+  EXPECT_NEAR(capped.essential, 10 * 2.0 + 3 * 10 * std::log(4.0) + 5 * std::log(40.0), 1e-6);
+  EXPECT_NEAR(capped.rotation, 10 * 4.0 + 2 * 10 * std::log(4.0) + 3 * std::log(40.0), 1e-6);
+  const MotionModelGric empty = EssentialAgainstRotationGric(five, far.Essential(), rotation, R, none, 1.0);
+  EXPECT_EQ(empty.essential, 0.0);
+  EXPECT_EQ(empty.rotation, 0.0);
 }
 
 // The no-parallax rule's statistic: bearings 0.1 to 1.0 deg apart, every

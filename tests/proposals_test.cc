@@ -33,8 +33,9 @@ struct Scene {
   std::vector<FrameMeasurements> frames;
 };
 
+// The world's points from `points_seed` (0: seed + 100).
 Scene MakeScene(SensorKind kind, TrajectoryProfile profile, int frames, uint64_t seed,
-                double outlier_ratio = 0.0, double max_depth = 15.0) {
+                double outlier_ratio = 0.0, double max_depth = 15.0, uint64_t points_seed = 0) {
   Scene s;
   s.traj.profile = profile;
   s.traj.rate_hz = 20.0;
@@ -50,7 +51,7 @@ Scene MakeScene(SensorKind kind, TrajectoryProfile profile, int frames, uint64_t
   fo.max_depth = max_depth;
   fo.max_features_per_frame = 150;
   fo.outlier_ratio = outlier_ratio;
-  fo.seed = seed + 100;
+  fo.seed = points_seed ? points_seed : seed + 100;
   s.sim = std::make_unique<FeatureSimulator>(fo, s.truth);
   ImuOptions io;
   io.seed = seed + 200;
@@ -594,6 +595,56 @@ TEST(RsMono5pt, DegenerateMotionIsDetectedAndSampledSafely) {
   const Matrix6d cv = ConstantVelocityCovariance(RansacProposalOptions().fallback, dt);
   EXPECT_NEAR(q.covariance(0).trace(), 16.0 * cv.trace(), 1e-9 * cv.trace()) << "4x wider";
   EXPECT_TRUE(SameBits(q.mean(0), PredictConstantVelocity(p, dt)));
+}
+
+// The erratic trajectory's start: 7.5 cm a frame sideways among points 2-15 m
+// away at 1 px, 10% mismatches (`rsslam bench proposals`' seed 7). The
+// proposal's rotation-only fit absorbs most of the flow and its parallax
+// reads as noise; GRIC (pure_rotation_gric) sees that the translation
+// explains the points better. Without GRIC most frames are called a
+// standstill, the translation is the motion model's (zero at the start) and
+// FastSLAM's path wanders; with it the frames that stay rotation-only take
+// the velocity the others have measured.
+TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
+  const int frames = 17;
+  // The bench's 150 frames: the trajectory's knots follow its duration.
+  const Scene scene =
+      MakeScene(SensorKind::kMono, TrajectoryProfile::kErratic, 150, 7, 0.1, 15.0, 1007);
+  const auto warm = WarmUp(scene, 1);
+  struct Outcome {
+    int degenerate = 0;
+    double direction_error_deg = 0;  // of the displacement over frames 0-16
+  };
+  auto run = [&](bool gric) {
+    ProposalOptions po = TestOptions(scene);
+    po.ransac.pure_rotation_gric = gric;
+    Outcome out;
+    RsMono5ptProposal labels(po.ransac);
+    for (int k = 1; k < frames; ++k) {
+      labels.Prepare(ContextFor(scene, *warm, k));
+      out.degenerate += labels.report().degeneracy != ProposalDegeneracy::kNone;
+    }
+    FastSlamOptions fo;
+    fo.num_particles = 50;
+    fo.seed = 7;
+    FastSlam slam(fo, scene.sensor, std::shared_ptr<Proposal>(CreateProposal(ProposalType::kRsMono5pt, po)));
+    slam.Initialize(scene.truth[0].T_w_c);
+    SE3 last;
+    for (int k = 0; k < frames; ++k) last = slam.Step(scene.frames[k]).T_w_c_mean;
+    const Eigen::Vector3d est = last.translation() - scene.truth[0].T_w_c.translation();
+    const Eigen::Vector3d truth = scene.truth[frames - 1].T_w_c.translation() - scene.truth[0].T_w_c.translation();
+    out.direction_error_deg = std::acos(std::clamp(est.normalized().dot(truth.normalized()), -1.0, 1.0)) * 180 / M_PI;
+    return out;
+  };
+  const Outcome with_gric = run(true), without = run(false);
+  std::cout << "frames 1-" << frames - 1 << " degenerate: " << with_gric.degenerate
+            << " with GRIC, " << without.degenerate << " without; direction of the path: "
+            << with_gric.direction_error_deg << " and " << without.direction_error_deg
+            << " deg off\n";
+  EXPECT_GE(without.degenerate, 10) << "the scene no longer tests the rule";
+  EXPECT_GT(without.direction_error_deg, 30.0) << "the scene no longer tests the rule";
+  EXPECT_LT(with_gric.degenerate, without.degenerate);
+  EXPECT_LT(with_gric.direction_error_deg, 10.0);
 }
 
 TEST(RsStereo3pt, TooFewMatchesFallsBackToTheWidenedMotionModel) {

@@ -134,9 +134,9 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
 // Forward motion among far points is not pure rotation: KITTI 06 frames
 // 18-26 (1.2 m a frame) have a median rotation-compensated parallax near the
 // no-parallax threshold but a 90th percentile of 10-30 sigma. With the 90th
-// percentile test switched off (a low median alone meaning no parallax)
-// several of them are mislabelled, and the translation comes from the
-// motion model.
+// percentile test and GRIC both switched off (a low median alone meaning no
+// parallax) several of them are mislabelled, and the translation comes from
+// the motion model; either one alone keeps them.
 TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
   RSSLAM_REQUIRE_SHARED_DATA(kitti, "kitti_odometry");
   TempDir tmp;
@@ -160,9 +160,11 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
   // At the configured 1 px (the noise measured on each pair, about 0.4 px,
   // lowers both thresholds and would hide what the 90th percentile does).
   const std::string fixed = ", proposals: {ransac: {mono: {measure_noise: false";
-  EXPECT_EQ(pure_rotation_frames(fixed + "}}}", "p90"), 0);
-  EXPECT_GE(pure_rotation_frames(fixed + ", min_parallax_p90_sigmas: 1.0e9}}}", "median_only"), 3)
-      << "the frames no longer test the rule";
+  const std::string no_p90 = fixed + ", min_parallax_p90_sigmas: 1.0e9}";
+  EXPECT_EQ(pure_rotation_frames(fixed + "}, pure_rotation_gric: false}}", "p90"), 0);
+  EXPECT_EQ(pure_rotation_frames(no_p90 + "}}", "gric"), 0);
+  EXPECT_GE(pure_rotation_frames(no_p90 + ", pure_rotation_gric: false}}", "median_only"), 3)
+      << "the frames no longer test the rules";
   EXPECT_EQ(pure_rotation_frames("", "defaults"), 0);
   // steps.csv gives the noise measured on each pair (about 0.4 px on 06;
   // frame 0 has no pair), nan where none was measured.

@@ -83,6 +83,26 @@ bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thre
   return parallax.median_deg < thresholds.median_deg && parallax.p90_deg < thresholds.p90_deg;
 }
 
+MotionModelGric EssentialAgainstRotationGric(const FivePointEstimator& five,
+                                             const Eigen::Matrix3d& E,
+                                             const RotationOnlyEstimator& rotation,
+                                             const Eigen::Matrix3d& R_1_2,
+                                             const std::vector<int>& indices, double sigma_px) {
+  constexpr double r = 4;  // two image points a correspondence
+  const double n = static_cast<double>(indices.size());
+  const double inv_var = 1.0 / (sigma_px * sigma_px);
+  MotionModelGric g;
+  if (indices.empty()) return g;
+  for (int i : indices) {
+    const double e = five.SampsonResidual(E, i);
+    g.essential += std::min(e * e * inv_var, 2.0 * (r - 3));
+    g.rotation += std::min(0.5 * rotation.SquaredError(R_1_2, i) * inv_var, 2.0 * (r - 2));
+  }
+  g.essential += 3 * n * std::log(r) + 5 * std::log(r * n);
+  g.rotation += 2 * n * std::log(r) + 3 * std::log(r * n);
+  return g;
+}
+
 double MeasureNoisePx(const FivePointEstimator& estimator, const Eigen::Matrix3d& E,
                       const std::vector<int>& inliers) {
   if (static_cast<int>(inliers.size()) < kMinNoiseInliers) return 0.0;

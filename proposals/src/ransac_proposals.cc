@@ -175,7 +175,10 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     // which under a pure rotation is itself fitted to noise; measure it
     // again with a rotation-only model (threshold scaled from 1 to 2 dof,
     // sqrt(5.99 / 3.84)) over the essential matrix's inliers, at the median
-    // and at the 90th percentile, against the engine's thresholds.
+    // and at the 90th percentile, against the engine's thresholds. A
+    // rotation fitted this way also absorbs most of a slow sideways motion's
+    // flow, so GRIC must prefer it to the essential matrix as well
+    // (pure_rotation_gric).
     const RotationOnlyEstimator rotation(&f1, &f2, focal);
     RansacOptions ro = engine.ransac;
     ro.threshold_px *= std::sqrt(5.99 / 3.84);
@@ -183,8 +186,17 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
     const ParallaxQuantiles thresholds = NoParallaxThresholds(engine, result_.report.noise_px, focal);
-    if (rot.report.success && !rot.hypotheses.empty() &&
-        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), thresholds)) {
+    const bool rotation_found = rot.report.success && !rot.hypotheses.empty();
+    MotionModelGric gric;  // both 0: no preference when switched off
+    if (rotation_found && options_.pure_rotation_gric) {
+      const FivePointEstimator five(&f1, &f2, focal, engine.solver, engine.check_cheirality);
+      gric = EssentialAgainstRotationGric(five, result_.best().model.Essential(), rotation,
+                                          rot.best().model, result_.best().inliers,
+                                          result_.report.noise_px);
+    }
+    if (rotation_found &&
+        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), thresholds) &&
+        gric.rotation <= gric.essential) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.noise_px = result_.report.noise_px;
@@ -193,7 +205,10 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
       degenerate.report.degeneracy_reason =
           "rotation-only parallax: median below " + std::to_string(thresholds.median_deg) +
           " deg, 90th percentile below " + std::to_string(thresholds.p90_deg) + " deg (noise " +
-          std::to_string(result_.report.noise_px) + " px)";
+          std::to_string(result_.report.noise_px) + " px)" +
+          (options_.pure_rotation_gric ? ", GRIC rotation " + std::to_string(gric.rotation) +
+                                             " against essential " + std::to_string(gric.essential)
+                                       : std::string());
       for (const auto& h : rot.hypotheses) {
         Hypothesis<RelativePose> r;
         r.model.R_1_2 = h.model;

@@ -90,6 +90,29 @@ ParallaxQuantiles NoParallaxThresholds(const RelativePoseEngineOptions& options,
 // their thresholds.
 bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thresholds);
 
+// Torr's geometric robust information criterion (GRIC: Torr, "Geometric
+// motion segmentation and model selection", Phil. Trans. R. Soc. A 356,
+// 1998) of the essential matrix and of a pure rotation over the same
+// correspondences; the lower one explains them better for its size:
+//   GRIC = sum_i min(e_i^2 / sigma^2, 2 (r - d)) + n d ln r + k ln(r n),
+// r = 4 (two image points), d the model's dimension, k its parameters.
+// Essential matrix: d = 3, k = 5, e_i the Sampson distance. Rotation: d = 2,
+// k = 3, e_i^2 half the squared transfer error |x_1 - R x_2|^2 (the noise is
+// in both images). The essential matrix pays ln 4 a point for its extra
+// dimension, so its translation must explain more than noise to win. A
+// rotation can absorb most of a small sideways translation's flow among
+// points at similar depths; what it leaves is the parallax a rotation-only
+// fit cannot explain, which GRIC weighs point by point.
+struct MotionModelGric {
+  double essential = 0;
+  double rotation = 0;
+};
+MotionModelGric EssentialAgainstRotationGric(const FivePointEstimator& five,
+                                             const Eigen::Matrix3d& E,
+                                             const RotationOnlyEstimator& rotation,
+                                             const Eigen::Matrix3d& R_1_2,
+                                             const std::vector<int>& indices, double sigma_px);
+
 // The fewest essential-matrix inliers that measure the noise. A small
 // consensus set fits its own noise: on the feature-level simulator (1 px,
 // 25-49 inliers a pair at 50% outliers) the measure is 0.75 px. KITTI and

@@ -18,8 +18,8 @@
 // else pure rotation) -> the rotation-only hypotheses with the translation the
 // particle's velocity predicts (zero at a standstill), sampled with a std of
 // max(standstill_sigma_translation, half that translation). At 1 px noise
-// a slow forward motion (a few cm a frame, points metres away) has no more
-// parallax than noise and is labelled pure_rotation too: then the
+// a slow forward motion (a few cm a frame, points metres away) can have no
+// more parallax than noise and be labelled pure_rotation too: then the
 // translation comes from the motion model, the rotation from the images.
 #pragma once
 
@@ -60,6 +60,13 @@ struct RansacProposalOptions {
   // No parallax: mono's thresholds (2.5 and 4.5 noise sigmas, the noise
   // measured on each pair by default); the proposal's own check, with a
   // rotation-only model, uses the same thresholds.
+  // ... and it calls a frame rotation-only only if Torr's GRIC over the
+  // essential matrix's inliers prefers the rotation too
+  // (EssentialAgainstRotationGric). Without this the rotation-only fit
+  // labelled a 7.5 cm a frame sideways start (points 2-15 m away, 1 px)
+  // standstill on most frames: `rsslam bench proposals`, rs_mono_5pt at 10%
+  // mismatches, 1.11% of the path (seed 7 3.17%), 0.30% with it.
+  bool pure_rotation_gric = true;
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
   // p3p_map: a landmark counts with a relative depth std below this.
