@@ -419,8 +419,8 @@ TEST_F(SlurmSweepTest, CommandLine) {
   EXPECT_EQ(r.status, 0) << r.text;
   const std::vector<std::string> rows = Lines(ReadText(Path("out/summary.csv")));
   ASSERT_EQ(rows.size(), 7u);
-  EXPECT_EQ(rows[4], "kind=ekf_1point__filter=1,ekf_1point,1,failed,,,,,,,");
-  EXPECT_EQ(rows[6], "kind=ekf_1point__filter=3,ekf_1point,3,finished,0.3,,,,,30.5,");
+  EXPECT_EQ(rows[4], "kind=ekf_1point__filter=1,ekf_1point,1,failed,,,,,,,,");
+  EXPECT_EQ(rows[6], "kind=ekf_1point__filter=3,ekf_1point,3,finished,0.3,,,,,,30.5,");
 
   // Slurm options without the backend, and both folder modes at once, are usage errors.
   EXPECT_EQ(Shell(cli + Path("sweep.yaml") + " --out " + Path("x") + " --partition p").status, 2);

@@ -169,9 +169,9 @@ TEST_F(SweepTest, OneAndTwoJobsGiveTheSameSummaryAndFailuresAreRecorded) {
   ASSERT_EQ(lines.size(), 7u);
   EXPECT_EQ(lines[0],
             "run,estimator.kind,seeds.filter,status,ate_se3.rmse,ate_sim3.rmse,rpe_frame.rmse,"
-            "drift_percent,ms_per_frame.median,fps,peak_rss_mb");
-  EXPECT_EQ(lines[2], "kind=fastslam__filter=2,fastslam,2,finished,0.2,,,,12.25,30.5,");
-  EXPECT_EQ(lines[5], "kind=ekf_1point__filter=2,ekf_1point,2,failed,,,,,,,");
+            "drift_percent,path_length,ms_per_frame.median,fps,peak_rss_mb");
+  EXPECT_EQ(lines[2], "kind=fastslam__filter=2,fastslam,2,finished,0.2,,,,,12.25,30.5,");
+  EXPECT_EQ(lines[5], "kind=ekf_1point__filter=2,ekf_1point,2,failed,,,,,,,,");
   // At most N at once; with two jobs, two did overlap.
   const auto max_active = [&](const std::string& out) {
     int most = 0;

@@ -39,6 +39,8 @@ def main():
     ap.add_argument("--metric", default="ate_se3.rmse")
     ap.add_argument("--seed-axis", default="seeds.filter", help="the repeats (median over them)")
     ap.add_argument("--out", default="")
+    ap.add_argument("--percent-of-path", action="store_true",
+                    help="the metric over the run's path_length, in %% (the issue tables' ATE)")
     args = ap.parse_args()
 
     path = os.path.join(args.sweep_dir, "summary.csv")
@@ -48,7 +50,8 @@ def main():
         rows = list(csv.DictReader(f))
     if not rows:
         sys.exit(f"{path}: no runs")
-    for key in (args.x, args.group, args.metric, "status"):
+    needed = (args.x, args.group, args.metric, "status") + (("path_length",) if args.percent_of_path else ())
+    for key in needed:
         if key not in rows[0]:
             sys.exit(f"{path}: no column '{key}'; columns: {', '.join(rows[0])}")
     columns = list(rows[0])
@@ -59,6 +62,9 @@ def main():
     skipped = 0
     for r in rows:
         value = as_number(r[args.metric]) if r["status"] == "finished" else None
+        if value is not None and args.percent_of_path:
+            path_length = as_number(r["path_length"])
+            value = 100.0 * value / path_length if path_length else None
         if value is None:
             skipped += 1
             continue
@@ -71,7 +77,8 @@ def main():
     groups = sorted({k[1] for k in cells})
     xs = sorted({k[2] for k in cells}, key=lambda v: (as_number(v) is None, as_number(v) or 0, v))
 
-    print(f"{args.metric}: median [IQR] (runs), {skipped} runs without a value left out")
+    label = f"{args.metric} in % of the path" if args.percent_of_path else args.metric
+    print(f"{label}: median [IQR] (runs), {skipped} runs without a value left out")
     header = f"{'panel':<28}{args.group.split('.')[-1]:<24}" + "".join(f"{x:>30}" for x in xs)
     print(header)
     for panel in panels:
@@ -107,12 +114,12 @@ def main():
         else:
             ax.set_xticks(range(len(xs)), xs)
         ax.set_xlabel(args.x)
-        ax.set_ylabel(args.metric)
+        ax.set_ylabel(label)
         ax.set_title(panel or "all runs")
         ax.legend(fontsize=8)
         data = [sum((cells.get((panel, g, x), []) for x in xs), []) for g in groups]
         box.boxplot(data, labels=groups)
-        box.set_ylabel(args.metric)
+        box.set_ylabel(label)
         box.set_title("over all seeds and " + args.x.split(".")[-1])
         box.tick_params(axis="x", labelsize=7, rotation=20)
     fig.tight_layout()

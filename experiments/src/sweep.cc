@@ -174,7 +174,7 @@ std::string RunStatusText(const std::string& dir) {
 
 const std::vector<std::string>& SummaryMetricPaths() {
   static const std::vector<std::string> paths = {
-      "ate_se3.rmse", "ate_sim3.rmse", "rpe_frame.rmse", "drift_percent",
+      "ate_se3.rmse", "ate_sim3.rmse", "rpe_frame.rmse", "drift_percent", "path_length",
       "ms_per_frame.median", "fps", "peak_rss_mb"};
   return paths;
 }
