@@ -131,6 +131,41 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
   EXPECT_NEAR(angle_est, angle_true, 0.05) << "the rotation is observable without parallax";
 }
 
+// Issue 5: on the static EuRoC excerpt (V1_01_easy's first 95 frames; the
+// MAV hovers, 2 mm and 0.2 degrees by the ground truth) a stereo run drifts
+// less than 5 cm and 1 degree. Measured over seeds 1-5 at 100 particles:
+// at most 1.2 cm and 0.52 degrees. (Monocular does not meet it yet: 5-16 cm
+// over the same seeds, from the standstill frames' random walk.)
+TEST(EurocStatic, StereoDriftsLessThan5cmAnd1Degree) {
+  RSSLAM_REQUIRE_SHARED_DATA(euroc, "euroc/V1_01_easy_head95");
+  TempDir tmp;
+  for (const int seed : {1, 2}) {
+    const std::string name = "seed" + std::to_string(seed);
+    const std::string config = "dataset: {kind: euroc, path: " + euroc.string() +
+                               ", sensor: stereo}\n"
+                               "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 100, "
+                               "num_threads: 2}}\nseeds: {filter: " + std::to_string(seed) +
+                               "}\noutput: {progress: false, map_ply: false}\n";
+    RunOptions options;
+    options.out_dir = (tmp.path() / name).string();
+    options.handle_signals = false;
+    ASSERT_EQ(RunExperiment(ParseExperimentConfig(config, "run.yaml"), options).status,
+              RunStatus::kFinished);
+    const Trajectory est = ReadTumTrajectory((tmp.path() / name / "trajectory.tum").string());
+    ASSERT_EQ(est.size(), 95u);
+    double moved = 0, turned = 0;
+    for (const StampedPose& p : est) {
+      moved = std::max(moved, (p.T_w_c.translation() - est[0].T_w_c.translation()).norm());
+      turned = std::max(turned, Eigen::AngleAxisd(est[0].T_w_c.rotation().transpose() *
+                                                  p.T_w_c.rotation()).angle());
+    }
+    std::cout << name << ": drifted at most " << moved << " m and " << turned * 180 / M_PI
+              << " deg\n";
+    EXPECT_LT(moved, 0.05) << name;
+    EXPECT_LT(turned * 180 / M_PI, 1.0) << name;
+  }
+}
+
 // Forward motion among far points is not pure rotation: KITTI 06 frames
 // 18-26 (1.2 m a frame) have a median rotation-compensated parallax near the
 // no-parallax threshold but a 90th percentile of 10-30 sigma. With the 90th
