@@ -612,7 +612,7 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
       MakeScene(SensorKind::kMono, TrajectoryProfile::kErratic, 150, 7, 0.1, 15.0, 1007);
   const auto warm = WarmUp(scene, 1);
   struct Outcome {
-    int degenerate = 0;
+    int degenerate = 0;              // standstill or pure rotation, frames 1-16
     double direction_error_deg = 0;  // of the displacement over frames 0-16
   };
   auto run = [&](bool gric) {
@@ -622,7 +622,8 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
     RsMono5ptProposal labels(po.ransac);
     for (int k = 1; k < frames; ++k) {
       labels.Prepare(ContextFor(scene, *warm, k));
-      out.degenerate += labels.report().degeneracy != ProposalDegeneracy::kNone;
+      const ProposalDegeneracy d = labels.report().degeneracy;
+      out.degenerate += d == ProposalDegeneracy::kStandstill || d == ProposalDegeneracy::kPureRotation;
     }
     FastSlamOptions fo;
     fo.num_particles = 50;
@@ -637,13 +638,13 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
     return out;
   };
   const Outcome with_gric = run(true), without = run(false);
-  std::cout << "frames 1-" << frames - 1 << " degenerate: " << with_gric.degenerate
+  std::cout << "frames 1-" << frames - 1 << " rotation-only: " << with_gric.degenerate
             << " with GRIC, " << without.degenerate << " without; direction of the path: "
             << with_gric.direction_error_deg << " and " << without.direction_error_deg
             << " deg off\n";
   EXPECT_GE(without.degenerate, 10) << "the scene no longer tests the rule";
   EXPECT_GT(without.direction_error_deg, 30.0) << "the scene no longer tests the rule";
-  EXPECT_LT(with_gric.degenerate, without.degenerate);
+  EXPECT_LE(with_gric.degenerate, without.degenerate - 3);
   EXPECT_LT(with_gric.direction_error_deg, 10.0);
 }
 

@@ -39,7 +39,7 @@ case "$name" in
     echo '{"status": "failed"}' > "$out/manifest.json"; exit 3 ;;
 esac
 seed=$(sed -n 's/^  filter: \([0-9]*\).*/\1/p' "$config")
-printf '{"ate_se3": {"rmse": 0.%s, "mean": 1}, "fps": 30.5, "ms_per_frame": {"median": 12.25}}\n' "$seed" > "$out/metrics.json"
+printf '{"ate_se3": {"rmse": 0.%s, "mean": 1}, "fps": 30.5, "path_length": 42.5, "ms_per_frame": {"median": 12.25}}\n' "$seed" > "$out/metrics.json"
 printf '{"status": "finished"}\n' > "$out/manifest.json"
 )";
 
@@ -170,7 +170,7 @@ TEST_F(SweepTest, OneAndTwoJobsGiveTheSameSummaryAndFailuresAreRecorded) {
   EXPECT_EQ(lines[0],
             "run,estimator.kind,seeds.filter,status,ate_se3.rmse,ate_sim3.rmse,rpe_frame.rmse,"
             "drift_percent,path_length,ms_per_frame.median,fps,peak_rss_mb");
-  EXPECT_EQ(lines[2], "kind=fastslam__filter=2,fastslam,2,finished,0.2,,,,,12.25,30.5,");
+  EXPECT_EQ(lines[2], "kind=fastslam__filter=2,fastslam,2,finished,0.2,,,,42.5,12.25,30.5,");
   EXPECT_EQ(lines[5], "kind=ekf_1point__filter=2,ekf_1point,2,failed,,,,,,,,");
   // At most N at once; with two jobs, two did overlap.
   const auto max_active = [&](const std::string& out) {

@@ -7,13 +7,14 @@
   other axis (e.g. the world); and boxplots over the seeds.
 
     plot_sweep.py SWEEP_DIR --x estimator.fastslam.num_particles \\
-        [--group estimator.proposal] [--metric ate_se3.rmse] [--out FIG.png]
+        [--group estimator.proposal] [--metric ate_se3.rmse] [--percent-of-path] [--out FIG.png]
 
 Only finished runs count; the table on stdout gives median, IQR and the
 number of runs of every cell."""
 import argparse
 import collections
 import csv
+import math
 import os
 import sys
 
@@ -64,14 +65,18 @@ def main():
         value = as_number(r[args.metric]) if r["status"] == "finished" else None
         if value is not None and args.percent_of_path:
             path_length = as_number(r["path_length"])
-            value = 100.0 * value / path_length if path_length else None
+            good = path_length is not None and math.isfinite(path_length) and path_length > 0
+            value = 100.0 * value / path_length if good else None
+        if value is not None and not math.isfinite(value):
+            value = None
         if value is None:
             skipped += 1
             continue
         panel = " ".join(f"{a.split('.')[-1]}={os.path.basename(r[a])}" for a in panels_axes)
         cells[(panel, r[args.group], r[args.x])].append(value)
     if not cells:
-        sys.exit(f"{path}: no finished run has {args.metric}")
+        sys.exit(f"{path}: no finished run has {args.metric}"
+                 + (" and a positive path_length" if args.percent_of_path else ""))
 
     panels = sorted({k[0] for k in cells})
     groups = sorted({k[1] for k in cells})

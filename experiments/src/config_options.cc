@@ -212,7 +212,7 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
             "motion model when RANSAC has no model");
   b.Field("degenerate_inflation", &o->degenerate_inflation);
   b.Field("pure_rotation_gric", &o->pure_rotation_gric,
-          "rotation-only also needs Torr's GRIC to prefer the rotation to the essential matrix");
+          "the proposal's rotation-only re-check also needs Torr's GRIC to prefer the rotation");
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);

@@ -92,11 +92,12 @@ MotionModelGric EssentialAgainstRotationGric(const FivePointEstimator& five,
   const double n = static_cast<double>(indices.size());
   const double inv_var = 1.0 / (sigma_px * sigma_px);
   MotionModelGric g;
-  if (indices.empty()) return g;
+  if (indices.empty() || !(sigma_px > 0)) return g;
   for (int i : indices) {
     const double e = five.SampsonResidual(E, i);
-    g.essential += std::min(e * e * inv_var, 2.0 * (r - 3));
-    g.rotation += std::min(0.5 * rotation.SquaredError(R_1_2, i) * inv_var, 2.0 * (r - 2));
+    // Cap first: std::min(cap, NaN) is the cap.
+    g.essential += std::min(2.0 * (r - 3), e * e * inv_var);
+    g.rotation += std::min(2.0 * (r - 2), 0.5 * rotation.SquaredError(R_1_2, i) * inv_var);
   }
   g.essential += 3 * n * std::log(r) + 5 * std::log(r * n);
   g.rotation += 2 * n * std::log(r) + 3 * std::log(r * n);

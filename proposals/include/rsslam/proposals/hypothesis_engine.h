@@ -51,9 +51,11 @@ struct RelativePoseEngineOptions {
   // the simulator's frames at 50% outliers degenerate (`rsslam bench
   // proposals`, rs_mono_5pt 1.53% -> 1.69% of the path).
   bool measure_noise = false;
-  // Model selection in the spirit of Torr's GRIC: when a pure rotation keeps at
-  // least this fraction of the essential matrix's inliers, the motion is
-  // treated as rotation only (the extra translation explains nothing).
+  // Model selection in the spirit of Torr's GRIC (a count, not the criterion;
+  // EssentialAgainstRotationGric below is GRIC itself, which the mono
+  // proposal's re-check uses): when a pure rotation keeps at least this
+  // fraction of the essential matrix's inliers, the motion is treated as
+  // rotation only (the extra translation explains nothing).
   double rotation_support_ratio = 0.95;
   bool IsValid(std::string* error) const;
 };
@@ -102,7 +104,10 @@ bool NoParallax(const ParallaxQuantiles& parallax, const ParallaxQuantiles& thre
 // dimension, so its translation must explain more than noise to win. A
 // rotation can absorb most of a small sideways translation's flow among
 // points at similar depths; what it leaves is the parallax a rotation-only
-// fit cannot explain, which GRIC weighs point by point.
+// fit cannot explain, which GRIC weighs point by point. sigma_px is the
+// noise the thresholds use (measured on the pair, else the configured one;
+// a configured sigma above the images' own leans GRIC towards the rotation).
+// No indices or sigma_px <= 0: both 0, no preference.
 struct MotionModelGric {
   double essential = 0;
   double rotation = 0;

@@ -60,9 +60,9 @@ struct RansacProposalOptions {
   // No parallax: mono's thresholds (2.5 and 4.5 noise sigmas, the noise
   // measured on each pair by default); the proposal's own check, with a
   // rotation-only model, uses the same thresholds.
-  // ... and it calls a frame rotation-only only if Torr's GRIC over the
-  // essential matrix's inliers prefers the rotation too
-  // (EssentialAgainstRotationGric). Without this the rotation-only fit
+  // ... and that re-check (not the engine's own rule) calls a frame
+  // rotation-only only if Torr's GRIC over the essential matrix's inliers
+  // prefers the rotation too (EssentialAgainstRotationGric). Without this the rotation-only fit
   // labelled a 7.5 cm a frame sideways start (points 2-15 m away, 1 px)
   // standstill on most frames: `rsslam bench proposals`, rs_mono_5pt at 10%
   // mismatches, 1.11% of the path (seed 7 3.17%), 0.30% with it.
