@@ -62,10 +62,11 @@ struct RansacProposalOptions {
   // rotation-only model, uses the same thresholds.
   // ... and that re-check (not the engine's own rule) calls a frame
   // rotation-only only if Torr's GRIC over the essential matrix's inliers
-  // prefers the rotation too (EssentialAgainstRotationGric). Without this the rotation-only fit
-  // labelled a 7.5 cm a frame sideways start (points 2-15 m away, 1 px)
-  // standstill on most frames: `rsslam bench proposals`, rs_mono_5pt at 10%
-  // mismatches, 1.11% of the path (seed 7 3.17%), 0.30% with it.
+  // prefers the rotation too (EssentialAgainstRotationGric). Without this
+  // the rotation-only fit labelled a 7.5 cm a frame sideways start (points
+  // 2-15 m away, 1 px) standstill on most frames: `rsslam bench proposals`,
+  // rs_mono_5pt at 10% mismatches, 1.11% of the path (seed 7 3.17%), 0.30%
+  // with it.
   bool pure_rotation_gric = true;
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
