@@ -247,18 +247,26 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
   const bool no_parallax = report_.degeneracy == ProposalDegeneracy::kStandstill ||
                            report_.degeneracy == ProposalDegeneracy::kPureRotation;
   if (no_parallax) {
-    // Rotation-only hypotheses; the translation, which the images do not
-    // show, from the particle's velocity (zero at a standstill), sampled
-    // with at least half its length as std.
+    // Rotation-only hypotheses. A pure rotation's translation, which the
+    // images do not show, comes from the particle's velocity, sampled with
+    // at least half its length as std. A standstill shows no motion at all:
+    // its translation is zero, sampled with standstill_sigma_translation,
+    // and so is the new velocity (Sample). With the velocity instead, each
+    // frame's sampled step became the next frame's mean, and a hovering
+    // camera random-walked with momentum (EuRoC V1_01's first 95 frames,
+    // rs_mono_5pt: 5-16 cm, 5 seeds).
+    const bool standstill = report_.degeneracy == ProposalDegeneracy::kStandstill;
     const SE3 T_cv = SE3::Exp(particle.velocity * dt);
-    const double sigma_t = std::max(options_.standstill_sigma_translation, 0.5 * T_cv.translation().norm());
+    const Eigen::Vector3d t_mean = standstill ? Eigen::Vector3d::Zero() : T_cv.translation();
+    const double sigma_t = standstill ? options_.standstill_sigma_translation
+                                      : std::max(options_.standstill_sigma_translation, 0.5 * t_mean.norm());
     for (size_t k = 0; k < used; ++k) {
       const auto& h = result_.hypotheses[k];
       Matrix6d S = Matrix6d::Zero();
       S.topLeftCorner<3, 3>() = sigma_t * sigma_t * Eigen::Matrix3d::Identity();
       if (h.covariance.rows() == 3 && h.covariance.cols() == 3)
         S.bottomRightCorner<3, 3>() = options_.covariance_scale * h.covariance;
-      q.Add(particle.T_w_c * SE3(h.model.R_1_2, T_cv.translation()),
+      q.Add(particle.T_w_c * SE3(h.model.R_1_2, t_mean),
             RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
     }
     if (scale_out) *scale_out = ScaleEstimate();
@@ -299,7 +307,9 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
 }
 
 PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
-  return SampleFrom(Density(*view.particle), rng);
+  PoseSample s = SampleFrom(Density(*view.particle), rng);
+  if (report_.degeneracy == ProposalDegeneracy::kStandstill) s.velocity = Vector6d::Zero();
+  return s;
 }
 
 // ---------------------------------------------------------------------------

@@ -15,9 +15,11 @@
 // or no supported model -> the constant-velocity prediction with the
 // covariance widened by degenerate_inflation; no parallax (the engine's
 // kLowParallax: standstill when the rotation is below standstill_rotation_deg,
-// else pure rotation) -> the rotation-only hypotheses with the translation the
-// particle's velocity predicts (zero at a standstill), sampled with a std of
-// max(standstill_sigma_translation, half that translation). At 1 px noise
+// else pure rotation) -> the rotation-only hypotheses. A pure rotation takes
+// the translation the particle's velocity predicts, sampled with a std of
+// max(standstill_sigma_translation, half that translation); a standstill
+// does not move (std standstill_sigma_translation) and its samples set the
+// particle's velocity to zero. At 1 px noise
 // a slow forward motion (a few cm a frame, points metres away) can have no
 // more parallax than noise and be labelled pure_rotation too: then the
 // translation comes from the motion model, the rotation from the images.
