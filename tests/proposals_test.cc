@@ -548,8 +548,9 @@ TEST(RsMono5pt, ParticleWithTrueMapSamplesAroundTheTruePose) {
 }
 
 // Degeneracy, monocular (item 6): standstill and pure rotation are detected
-// and give zero-translation hypotheses; too few matches the widened
-// constant-velocity prediction.
+// and give rotation-only hypotheses, a standstill with no translation and a
+// zero velocity, a pure rotation with the velocity's translation; too few
+// matches the widened constant-velocity prediction.
 TEST(RsMono5pt, DegenerateMotionIsDetectedAndSampledSafely) {
   struct Case {
     TrajectoryProfile profile;
@@ -654,6 +655,7 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
             << " deg off\n";
   EXPECT_GE(without.degenerate, 10) << "the scene no longer tests the rule";
   EXPECT_LE(with_gric.degenerate, without.degenerate - 3);
+  EXPECT_GT(without.direction_error_deg, with_gric.direction_error_deg + 5);
   EXPECT_LT(with_gric.direction_error_deg, 10.0);
 }
 

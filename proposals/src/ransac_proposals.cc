@@ -65,12 +65,16 @@ Vector6d FloorStd(const RansacProposalOptions& o, double translation_unit = 1.0)
 }
 
 // Too few matches or no supported model: the constant-velocity prediction,
-// sampled wider (issue 5, item 6).
-SE3GaussianMixture Fallback(const Particle& particle, const RansacProposalOptions& o, double dt) {
+// sampled wider (issue 5, item 6); `mean` the prediction.
+SE3GaussianMixture WidenedFallback(const SE3& mean, const RansacProposalOptions& o, double dt) {
   SE3GaussianMixture q;
   const double k = o.degenerate_inflation * o.degenerate_inflation;
-  q.Add(PredictConstantVelocity(particle, dt), k * ConstantVelocityCovariance(o.fallback, dt), 1.0);
+  q.Add(mean, k * ConstantVelocityCovariance(o.fallback, dt), 1.0);
   return q;
+}
+
+SE3GaussianMixture Fallback(const Particle& particle, const RansacProposalOptions& o, double dt) {
+  return WidenedFallback(PredictConstantVelocity(particle, dt), o, dt);
 }
 
 PoseSample SampleFrom(const SE3GaussianMixture& q, CounterRng& rng) {
@@ -270,7 +274,10 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
             RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
     }
     if (scale_out) *scale_out = ScaleEstimate();
-    return q.empty() ? Fallback(particle, options_, dt) : q;
+    if (!q.empty()) return q;
+    // Every hypothesis weightless: the widened motion model, which at a
+    // standstill predicts no motion (Sample sets the velocity to zero).
+    return standstill ? WidenedFallback(particle.T_w_c, options_, dt) : Fallback(particle, options_, dt);
   }
   const std::vector<ScaleEstimate> scales = EstimateParticleScales(particle, scale_rays_, dt, scale_options_);
   if (scale_out) *scale_out = scales.front();

@@ -19,7 +19,9 @@
 // the translation the particle's velocity predicts, sampled with a std of
 // max(standstill_sigma_translation, half that translation); a standstill
 // does not move (std standstill_sigma_translation) and its samples set the
-// particle's velocity to zero. At 1 px noise
+// particle's velocity to zero; before the map has depths, the next moving
+// frame then takes the first-step scale (monocular_scale.h), not the last
+// speed. At 1 px noise
 // a slow forward motion (a few cm a frame, points metres away) can have no
 // more parallax than noise and be labelled pure_rotation too: then the
 // translation comes from the motion model, the rotation from the images.
@@ -68,7 +70,7 @@ struct RansacProposalOptions {
   // the rotation-only fit labelled a 7.5 cm a frame sideways start (points
   // 2-15 m away, 1 px) standstill on most frames: `rsslam bench proposals`,
   // rs_mono_5pt at 10% mismatches, 1.11% of the path (seed 7 3.17%), 0.30%
-  // with it.
+  // with it (0.32% with the standstill that stops, 5567270).
   bool pure_rotation_gric = true;
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
