@@ -60,6 +60,22 @@ std::vector<std::string> Column(const fs::path& steps, const std::string& name) 
   return out;
 }
 
+// Runs the config text `yaml` into `out` (no signal handlers).
+RunResult RunConfig(const std::string& yaml, const fs::path& out) {
+  RunOptions options;
+  options.out_dir = out.string();
+  options.handle_signals = false;
+  return RunExperiment(ParseExperimentConfig(yaml, "run.yaml"), options);
+}
+
+// The largest distance (m) of a pose of `est` from its first.
+double MaxDistanceFromFirst(const Trajectory& est) {
+  double moved = 0;
+  for (const StampedPose& p : est)
+    moved = std::max(moved, (p.T_w_c.translation() - est[0].T_w_c.translation()).norm());
+  return moved;
+}
+
 class DegenerateRun : public ::testing::Test {
  protected:
   RunResult Run(const std::string& trajectory, const std::string& sensor,
@@ -71,10 +87,7 @@ class DegenerateRun : public ::testing::Test {
         "outlier_ratio: " + std::to_string(outliers) + "}}}\n"
         "estimator: {proposal: " + proposal + ", fastslam: {num_particles: 20}}\n"
         "output: {progress: false}\n";
-    RunOptions options;
-    options.out_dir = (tmp_.path() / "out").string();
-    options.handle_signals = false;
-    return RunExperiment(ParseExperimentConfig(config, "run.yaml"), options);
+    return RunConfig(config, tmp_.path() / "out");
   }
   fs::path Steps() const { return tmp_.path() / "out" / "steps.csv"; }
   std::map<std::string, int> DegeneracyCounts() const {
@@ -101,9 +114,7 @@ TEST_F(DegenerateRun, StaticCameraIsReportedAsStandstillAndStaysPut) {
       EXPECT_GT(counts.count("standstill") ? counts.at("standstill") : 0, 20) << sensor;
     }
     const Trajectory est = Estimate();
-    double moved = 0;
-    for (const StampedPose& p : est)
-      moved = std::max(moved, (p.T_w_c.translation() - est[0].T_w_c.translation()).norm());
+    const double moved = MaxDistanceFromFirst(est);
     // Stereo has no standstill test: its 3-point hypotheses carry the
     // covariance floor (2 mm a frame), so the estimate random-walks (4.4 cm
     // over these 3 s, measured); bounded here, a weakness to fix.
@@ -146,19 +157,14 @@ TEST(EurocStatic, StereoDriftsLessThan5cmAnd1Degree) {
                                "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 100, "
                                "num_threads: 2}}\nseeds: {filter: " + std::to_string(seed) +
                                "}\noutput: {progress: false, map_ply: false}\n";
-    RunOptions options;
-    options.out_dir = (tmp.path() / name).string();
-    options.handle_signals = false;
-    ASSERT_EQ(RunExperiment(ParseExperimentConfig(config, "run.yaml"), options).status,
-              RunStatus::kFinished);
+    ASSERT_EQ(RunConfig(config, tmp.path() / name).status, RunStatus::kFinished);
     const Trajectory est = ReadTumTrajectory((tmp.path() / name / "trajectory.tum").string());
     ASSERT_EQ(est.size(), 95u);
-    double moved = 0, turned = 0;
-    for (const StampedPose& p : est) {
-      moved = std::max(moved, (p.T_w_c.translation() - est[0].T_w_c.translation()).norm());
+    const double moved = MaxDistanceFromFirst(est);
+    double turned = 0;
+    for (const StampedPose& p : est)
       turned = std::max(turned, Eigen::AngleAxisd(est[0].T_w_c.rotation().transpose() *
                                                   p.T_w_c.rotation()).angle());
-    }
     std::cout << name << ": drifted at most " << moved << " m and " << turned * 180 / M_PI
               << " deg\n";
     EXPECT_LT(moved, 0.05) << name;
@@ -180,11 +186,7 @@ TEST(KittiMonoDegeneracy, ForwardMotionAmongFarPointsIsNotPureRotation) {
                                ", sequence: \"06\", sensor: mono, max_frames: 27}\n"
                                "estimator: {proposal: rs_mono_5pt, fastslam: {num_particles: 10}" +
                                extra + "}\noutput: {progress: false, map_ply: false}\n";
-    RunOptions options;
-    options.out_dir = (tmp.path() / name).string();
-    options.handle_signals = false;
-    EXPECT_EQ(RunExperiment(ParseExperimentConfig(config, "run.yaml"), options).status,
-              RunStatus::kFinished);
+    EXPECT_EQ(RunConfig(config, tmp.path() / name).status, RunStatus::kFinished);
     const auto labels = Column(tmp.path() / name / "steps.csv", "degeneracy");
     int n = 0;
     for (size_t k = 18; k < labels.size(); ++k) n += labels[k] == "pure_rotation";
@@ -257,10 +259,7 @@ TEST(BlackFrames, TrackingIsLostAndReinitialisedAndTheRunFinishes) {
       "frontend: {features: {num_features: 500}}\n"
       "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 20}}\n"
       "output: {progress: false}\n";
-  RunOptions options;
-  options.out_dir = (tmp.path() / "out").string();
-  options.handle_signals = false;
-  const RunResult r = RunExperiment(ParseExperimentConfig(config, "run.yaml"), options);
+  const RunResult r = RunConfig(config, tmp.path() / "out");
   ASSERT_EQ(r.status, RunStatus::kFinished);
   const fs::path steps = tmp.path() / "out" / "steps.csv";
   const std::vector<std::string> tracking = Column(steps, "tracking");
