@@ -190,17 +190,17 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     ro.max_iterations = std::min(ro.max_iterations, 200);
     const RansacResult<Eigen::Matrix3d> rot = RunRansac(rotation, ro);
     const ParallaxQuantiles thresholds = NoParallaxThresholds(engine, result_.report.noise_px, focal);
-    const bool rotation_found = rot.report.success && !rot.hypotheses.empty();
+    const bool no_parallax =
+        rot.report.success && !rot.hypotheses.empty() &&
+        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), thresholds);
     MotionModelGric gric;  // both 0: no preference when switched off
-    if (rotation_found && options_.pure_rotation_gric) {
+    if (no_parallax && options_.pure_rotation_gric) {
       const FivePointEstimator five(&f1, &f2, focal, engine.solver, engine.check_cheirality);
       gric = EssentialAgainstRotationGric(five, result_.best().model.Essential(), rotation,
                                           rot.best().model, result_.best().inliers,
                                           result_.report.noise_px);
     }
-    if (rotation_found &&
-        NoParallax(MeasureParallax(f1, f2, rot.best().model, result_.best().inliers), thresholds) &&
-        gric.rotation <= gric.essential) {
+    if (no_parallax && gric.rotation <= gric.essential) {
       RansacResult<RelativePose> degenerate;
       degenerate.report = rot.report;
       degenerate.report.noise_px = result_.report.noise_px;
