@@ -715,6 +715,75 @@ TEST(FastSlam, StepSummaryCarriesTheProposalsDegeneracy) {
   }
 }
 
+// Noisy odometry that holds the frames of `held` steps (Proposal::HoldsFrame)
+// and records which earlier frame each Prepare was paired with.
+class HoldingOdometryProposal : public NoisyOdometryProposal {
+ public:
+  HoldingOdometryProposal(Trajectory truth, std::vector<int> held)
+      : NoisyOdometryProposal(std::move(truth), 0.01, 0.002), held_(std::move(held)) {}
+  void Prepare(const ProposalContext& context) override {
+    NoisyOdometryProposal::Prepare(context);
+    holds_ = std::find(held_.begin(), held_.end(), context.step) != held_.end();
+    paired_with.push_back(context.previous_frame->frame_index);
+    dts.push_back(context.dt);
+  }
+  ProposalStats stats() const override {
+    ProposalStats s;
+    if (holds_) s.degeneracy = "initialising";
+    return s;
+  }
+  bool HoldsFrame() const override { return holds_; }
+  std::vector<int> paired_with;  // per Prepare
+  std::vector<double> dts;
+
+ private:
+  std::vector<int> held_;
+  bool holds_ = false;
+};
+
+// A held frame changes nothing but the paths: every particle, weight and map
+// stays, its pose is the last one again, and the next frame is paired with
+// the frame before the hold (the monocular initialisation's reference).
+TEST(FastSlam, AHeldFrameKeepsTheFilterAndItsPreviousFrame) {
+  Scenario sc = MakeScenario(SensorKind::kMono, 6, 0.0, 100, 12);
+  FastSlamOptions options;
+  options.num_particles = 6;
+  options.num_threads = 1;
+  auto proposal = std::make_shared<HoldingOdometryProposal>(sc.truth, std::vector<int>{2, 3});
+  FastSlam slam(options, sc.sensor, proposal);
+  slam.Initialize(sc.truth[0].T_w_c);
+  std::vector<StepSummary> steps;
+  std::vector<Particle> before_hold, after_hold;
+  for (int i = 0; i < 6; ++i) {
+    if (i == 2) before_hold = slam.particles();
+    if (i == 4) after_hold = slam.particles();
+    steps.push_back(slam.Step(sc.sim->Frame(i), sc.truth[i].T_w_c));
+  }
+  EXPECT_EQ(proposal->paired_with, (std::vector<int>{0, 1, 1, 1, 4}));
+  const double frame_dt = sc.truth[1].timestamp - sc.truth[0].timestamp;
+  EXPECT_NEAR(proposal->dts[3], 3 * frame_dt, 1e-9) << "frame 4 spans the hold";
+  for (int i : {2, 3}) {
+    EXPECT_EQ(steps[i].degeneracy, "initialising");
+    EXPECT_TRUE(SameBits(steps[i].T_w_c_mean, steps[1].T_w_c_mean)) << i;
+    EXPECT_EQ(steps[i].landmarks, steps[1].landmarks) << i;
+    EXPECT_EQ(steps[i].associated, 0) << i;
+  }
+  EXPECT_GT(steps[4].associated, 0);
+  // The particles left the hold as they entered it (their paths aside).
+  ASSERT_EQ(before_hold.size(), after_hold.size());
+  for (size_t i = 0; i < after_hold.size(); ++i) {
+    EXPECT_TRUE(SameBits(before_hold[i].T_w_c, after_hold[i].T_w_c)) << i;
+    EXPECT_TRUE(SameBits(before_hold[i].log_weight, after_hold[i].log_weight)) << i;
+    EXPECT_EQ(before_hold[i].velocity, after_hold[i].velocity) << i;
+    EXPECT_EQ(before_hold[i].map.root().get(), after_hold[i].map.root().get()) << i;
+  }
+  const Trajectory path = slam.BestTrajectory();
+  ASSERT_EQ(path.size(), 6u) << "a pose for every frame";
+  EXPECT_TRUE(SameBits(path[2].T_w_c, path[1].T_w_c));
+  EXPECT_TRUE(SameBits(path[3].T_w_c, path[1].T_w_c));
+  EXPECT_LT((path[5].T_w_c.translation() - sc.truth[5].T_w_c.translation()).norm(), 0.1);
+}
+
 // With far_points_inverse_depth, stereo landmarks start in XYZ or inverse
 // depth by the linearity index of their first measurement; without, in XYZ.
 TEST(FastSlam, FarStereoPointsStartInInverseDepth) {

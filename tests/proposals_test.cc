@@ -78,6 +78,9 @@ SensorKind SensorFor(ProposalType type) {
 ProposalOptions TestOptions(const Scene& scene) {
   ProposalOptions o;
   o.imu.gravity_w = scene.imu->gravity_w();
+  // The tests give a new proposal a filter warmed up by another, whose map
+  // has its unit already: no monocular initialisation to wait for.
+  o.ransac.init_min_parallax_sigmas = 0;
   return o;
 }
 
@@ -581,9 +584,15 @@ TEST(RsMono5pt, DegenerateMotionIsDetectedAndSampledSafely) {
       EXPECT_LT((q.mean(h).translation() - t_expected).norm(), 1e-9) << ToString(c.profile);
     CounterRng rng(1, 2, 3, RngStream::kTest);
     const PoseSample sample = proposal.Sample(ParticleView{0, &p}, rng);
-    EXPECT_EQ(sample.velocity.has_value(), standstill) << ToString(c.profile);
+    // Neither scene has ever translated, so the map has no unit yet
+    // (init_min_parallax_sigmas): a rotation's velocity keeps no translation.
+    EXPECT_FALSE(proposal.initialised());
+    ASSERT_TRUE(sample.velocity.has_value()) << ToString(c.profile);
+    EXPECT_EQ(Eigen::Vector3d(sample.velocity->head<3>()), Eigen::Vector3d::Zero());
     if (standstill) {
       EXPECT_EQ(*sample.velocity, Vector6d::Zero());
+    } else {
+      EXPECT_GT(sample.velocity->tail<3>().norm(), 0.0);
     }
     // The rotation is still measured.
     const SE3 R_true = scene.truth[k - 1].T_w_c.Inverse() * scene.truth[k].T_w_c;
@@ -612,10 +621,13 @@ TEST(RsMono5pt, DegenerateMotionIsDetectedAndSampledSafely) {
 // away at 1 px, 10% mismatches (`rsslam bench proposals`' seed 7). The
 // proposal's rotation-only fit absorbs most of the flow and its parallax
 // reads as noise; GRIC (pure_rotation_gric) sees that the translation
-// explains the points better. Without GRIC most frames are called a
-// standstill and do not move, and FastSLAM's path over the 16 frames is 12.7
-// degrees off (170 when a standstill still moved by the particle's
-// velocity); with it 1.8.
+// explains the points better: 7 of frames 1-16 are rotation-only with it, 13
+// without. With the initialisation's hold off (init_min_parallax_sigmas 0,
+// so the rule alone decides which frames move), FastSLAM's path over the 16
+// frames is 12.7 degrees off without GRIC (170 when a standstill still moved
+// by the particle's velocity) and 1.8 with it, at 0.12 and 0.27 of the true
+// length (the first baseline, 5 cm, is 2/3 of the true step). With the
+// defaults, GRIC's path is 3.8 degrees off.
 TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
   const int frames = 17;
   // The bench's 150 frames: the trajectory's knots follow its duration.
@@ -625,10 +637,12 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
   struct Outcome {
     int degenerate = 0;              // standstill or pure rotation, frames 1-16
     double direction_error_deg = 0;  // of the displacement over frames 0-16
+    double length_ratio = 0;         // its length over the true one
   };
-  auto run = [&](bool gric) {
+  auto run = [&](bool gric, bool hold) {
     ProposalOptions po = TestOptions(scene);
     po.ransac.pure_rotation_gric = gric;
+    if (!hold) po.ransac.init_min_parallax_sigmas = 0;
     Outcome out;
     RsMono5ptProposal labels(po.ransac);
     for (int k = 1; k < frames; ++k) {
@@ -646,17 +660,22 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
     const Eigen::Vector3d est = last.translation() - scene.truth[0].T_w_c.translation();
     const Eigen::Vector3d truth = scene.truth[frames - 1].T_w_c.translation() - scene.truth[0].T_w_c.translation();
     out.direction_error_deg = std::acos(std::clamp(est.normalized().dot(truth.normalized()), -1.0, 1.0)) * 180 / M_PI;
+    out.length_ratio = est.norm() / truth.norm();
     return out;
   };
-  const Outcome with_gric = run(true), without = run(false);
+  const Outcome with_gric = run(true, false), without = run(false, false), defaults = run(true, true);
   std::cout << "frames 1-" << frames - 1 << " rotation-only: " << with_gric.degenerate
-            << " with GRIC, " << without.degenerate << " without; direction of the path: "
+            << " with GRIC, " << without.degenerate << " without; no hold, direction of the path: "
             << with_gric.direction_error_deg << " and " << without.direction_error_deg
-            << " deg off\n";
+            << " deg off, length " << with_gric.length_ratio << " and " << without.length_ratio
+            << " of the true one; defaults " << defaults.direction_error_deg << " deg, "
+            << defaults.length_ratio << "\n";
   EXPECT_GE(without.degenerate, 10) << "the scene no longer tests the rule";
   EXPECT_LE(with_gric.degenerate, without.degenerate - 3);
   EXPECT_GT(without.direction_error_deg, with_gric.direction_error_deg + 5);
+  EXPECT_GT(with_gric.length_ratio, 2 * without.length_ratio);
   EXPECT_LT(with_gric.direction_error_deg, 10.0);
+  EXPECT_LT(defaults.direction_error_deg, 10.0);
 }
 
 TEST(RsStereo3pt, TooFewMatchesFallsBackToTheWidenedMotionModel) {

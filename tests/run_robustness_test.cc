@@ -147,29 +147,97 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
 // less than 5 cm and 1 degree. Measured over seeds 1-5 at 100 particles:
 // at most 1.2 cm and 0.52 degrees. (Monocular does not meet it yet: 5-16 cm
 // over the same seeds, from the standstill frames' random walk.)
-TEST(EurocStatic, StereoDriftsLessThan5cmAnd1Degree) {
+// The static EuRoC excerpt (the MAV stands within 2 mm and 0.2 degrees by
+// the ground truth). Monocular: most frames are standstills, and the few
+// whose flow is above the noise never reach the parallax that would set the
+// map's unit (init_min_parallax_sigmas), so they are held and the path stays
+// put. Before the hold, each took the first baseline: 3.3-10.4 cm (5 seeds).
+TEST(EurocStatic, MonoAndStereoDriftLessThan5cmAnd1Degree) {
   RSSLAM_REQUIRE_SHARED_DATA(euroc, "euroc/V1_01_easy_head95");
   TempDir tmp;
-  for (const int seed : {1, 2}) {
-    const std::string name = "seed" + std::to_string(seed);
-    const std::string config = "dataset: {kind: euroc, path: " + euroc.string() +
-                               ", sensor: stereo}\n"
-                               "estimator: {proposal: rs_stereo_3pt, fastslam: {num_particles: 100, "
-                               "num_threads: 2}}\nseeds: {filter: " + std::to_string(seed) +
-                               "}\noutput: {progress: false, map_ply: false}\n";
-    ASSERT_EQ(RunConfig(config, tmp.path() / name).status, RunStatus::kFinished);
-    const Trajectory est = ReadTumTrajectory((tmp.path() / name / "trajectory.tum").string());
-    ASSERT_EQ(est.size(), 95u);
-    const double moved = MaxDistanceFromFirst(est);
-    double turned = 0;
-    for (const StampedPose& p : est)
-      turned = std::max(turned, Eigen::AngleAxisd(est[0].T_w_c.rotation().transpose() *
-                                                  p.T_w_c.rotation()).angle());
-    std::cout << name << ": drifted at most " << moved << " m and " << turned * 180 / M_PI
-              << " deg\n";
-    EXPECT_LT(moved, 0.05) << name;
-    EXPECT_LT(turned * 180 / M_PI, 1.0) << name;
+  for (const std::string sensor : {"stereo", "mono"}) {
+    for (const int seed : {1, 2}) {
+      const std::string name = sensor + "_seed" + std::to_string(seed);
+      const std::string config = "dataset: {kind: euroc, path: " + euroc.string() + ", sensor: " + sensor +
+                                 "}\nestimator: {proposal: rs_" + sensor + (sensor == "mono" ? "_5pt" : "_3pt") +
+                                 ", fastslam: {num_particles: 100, num_threads: 2}}\nseeds: {filter: " +
+                                 std::to_string(seed) + "}\noutput: {progress: false, map_ply: false}\n";
+      ASSERT_EQ(RunConfig(config, tmp.path() / name).status, RunStatus::kFinished);
+      const Trajectory est = ReadTumTrajectory((tmp.path() / name / "trajectory.tum").string());
+      ASSERT_EQ(est.size(), 95u);
+      const double moved = MaxDistanceFromFirst(est);
+      double turned = 0;
+      for (const StampedPose& p : est)
+        turned = std::max(turned, Eigen::AngleAxisd(est[0].T_w_c.rotation().transpose() *
+                                                    p.T_w_c.rotation()).angle());
+      std::map<std::string, int> labels;
+      for (const std::string& d : Column(tmp.path() / name / "steps.csv", "degeneracy")) ++labels[d];
+      std::cout << name << ": drifted at most " << moved << " m and " << turned * 180 / M_PI << " deg;";
+      for (const auto& [label, n] : labels) std::cout << " " << (label.empty() ? "none" : label) << " " << n;
+      std::cout << "\n";
+      EXPECT_LT(moved, 0.05) << name;
+      EXPECT_LT(turned * 180 / M_PI, 1.0) << name;
+      if (sensor == "mono") {
+        EXPECT_GT(labels["initialising"], 0) << "the excerpt no longer tests the hold";
+      }
+    }
   }
+}
+
+// The demo street's start, rendered (0.4 m a frame, most points tens of
+// metres away): frames 1 and 2 show flow above the noise but too little
+// parallax to triangulate. They are held at the first pose, and frame 3,
+// paired with frame 0, takes the first baseline once per frame it spans;
+// the unit it sets holds (the later steps over the true ones stay within 30%
+// of the first's). Without the hold frame 1 takes the baseline alone.
+TEST(MonoInitialisation, TheStreetsSlowStartIsHeldUntilItCanSetTheUnit) {
+  TempDir tmp;
+  const double baseline = 0.05;  // scale.initial_baseline's default
+  auto run = [&](const std::string& name, const std::string& extra) {
+    const std::string config =
+        "dataset: {kind: sim, path: " + (fs::path(RSSLAM_SOURCE_DIR) / "experiments/worlds/street_erratic.yaml").string() +
+        ", sensor: mono, max_frames: 14}\nfrontend: {features: {num_features: 500}}\n"
+        "estimator: {proposal: rs_mono_5pt, fastslam: {num_particles: 50}" + extra + "}\n"
+        "output: {progress: false, map_ply: false}\n";
+    EXPECT_EQ(RunConfig(config, tmp.path() / name).status, RunStatus::kFinished);
+  };
+  run("held", "");
+  run("unheld", ", proposals: {ransac: {init_min_parallax_sigmas: 0}}");
+  const Trajectory est = ReadTumTrajectory((tmp.path() / "held" / "trajectory.tum").string());
+  const Trajectory truth = ReadTumTrajectory((tmp.path() / "held" / "ground_truth.tum").string());
+  const auto labels = Column(tmp.path() / "held" / "steps.csv", "degeneracy");
+  ASSERT_EQ(est.size(), 14u);
+  ASSERT_EQ(truth.size(), 14u);
+  auto step = [](const Trajectory& t, size_t a, size_t b) {
+    return (t[b].T_w_c.translation() - t[a].T_w_c.translation()).norm();
+  };
+  size_t first = 1;  // the first frame that moves
+  while (first < labels.size() && labels[first] == "initialising") ++first;
+  ASSERT_GE(first, 2u) << "the start is no longer slow";
+  ASSERT_LT(first + 5, labels.size());
+  for (size_t k = 1; k < first; ++k) EXPECT_EQ(step(est, 0, k), 0.0) << k;
+  EXPECT_EQ(labels[first], "");
+  const double first_ratio = step(est, 0, first) / step(truth, 0, first);
+  const Eigen::Vector3d moved = est[first].T_w_c.translation() - est[0].T_w_c.translation();
+  // The estimate's world is the first camera's, as the truth's.
+  const Eigen::Vector3d true_moved = truth[first].T_w_c.translation() - truth[0].T_w_c.translation();
+  const double direction_deg =
+      std::acos(std::clamp(moved.normalized().dot(true_moved.normalized()), -1.0, 1.0)) * 180 / M_PI;
+  std::vector<double> later;  // step over true step, frames that move
+  for (size_t k = first + 1; k < labels.size(); ++k)
+    if (labels[k].empty()) later.push_back(step(est, k - 1, k) / step(truth, k - 1, k));
+  std::sort(later.begin(), later.end());
+  const Trajectory unheld = ReadTumTrajectory((tmp.path() / "unheld" / "trajectory.tum").string());
+  const auto unheld_labels = Column(tmp.path() / "unheld" / "steps.csv", "degeneracy");
+  std::cout << first - 1 << " frames held; frame " << first << " moves " << step(est, 0, first) << " ("
+            << first * baseline << "), " << direction_deg << " deg off the true direction; step over "
+            << "true step " << first_ratio << " then median " << later[later.size() / 2]
+            << "; without the hold frame 1 moves " << step(unheld, 0, 1) << "\n";
+  EXPECT_NEAR(step(est, 0, first), first * baseline, 0.1 * first * baseline);
+  EXPECT_LT(direction_deg, 10.0);
+  EXPECT_NEAR(later[later.size() / 2], first_ratio, 0.3 * first_ratio);
+  EXPECT_EQ(unheld_labels[1], "");
+  EXPECT_GT(step(unheld, 0, 1), 0.2 * baseline);
 }
 
 // Forward motion among far points is not pure rotation: KITTI 06 frames

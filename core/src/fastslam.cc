@@ -660,6 +660,31 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   landmark_ids.resize(frame.features.size());
   for (size_t k = 0; k < frame.features.size(); ++k)
     landmark_ids[k] = LandmarkIdOf(frame.features[k].track_id);
+
+  ProposalContext context;
+  const Particle best_snapshot = particles_[best_];  // two pointer copies; read by Sample()
+  if (!first) {
+    context.frame = &frame;
+    context.previous_frame = &*previous_frame_;
+    context.dt = frame.timestamp - previous_frame_->timestamp;
+    context.step = step_;
+    context.seed = options_.seed;
+    context.sensor = &sensor_;
+    context.best_particle = &best_snapshot;
+    context.T_w_c_mean_previous = T_w_c_mean_;
+    context.landmark_ids = &landmark_ids;
+    proposal_->Prepare(context);
+    const ProposalStats stats = proposal_->stats();
+    summary.num_hypotheses = stats.num_hypotheses;
+    summary.inlier_ratio = stats.inlier_ratio;
+    summary.noise_px = stats.noise_px;
+    summary.degeneracy = stats.degeneracy;
+    const bool lost = stats.degeneracy == "too_few_matches" || stats.degeneracy == "low_inlier_ratio";
+    summary.tracking = lost ? "lost" : (lost_frames_ > 0 ? "reinitialised" : "ok");
+    lost_frames_ = lost ? lost_frames_ + 1 : 0;
+  }
+  if (!first && proposal_->HoldsFrame()) return HoldFrame(frame, T_w_c_true, t0, std::move(summary));
+
   {
     std::vector<int>& by_id = association.by_id;
     by_id.resize(landmark_ids.size());
@@ -692,28 +717,6 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     for (size_t k = 0; k < frame.features.size(); ++k)
       association.previous_sighting[k] = first_sightings_->Find(landmark_ids[k]);
 
-  ProposalContext context;
-  const Particle best_snapshot = particles_[best_];  // two pointer copies; read by Sample()
-  if (!first) {
-    context.frame = &frame;
-    context.previous_frame = &*previous_frame_;
-    context.dt = frame.timestamp - previous_frame_->timestamp;
-    context.step = step_;
-    context.seed = options_.seed;
-    context.sensor = &sensor_;
-    context.best_particle = &best_snapshot;
-    context.T_w_c_mean_previous = T_w_c_mean_;
-    context.landmark_ids = &landmark_ids;
-    proposal_->Prepare(context);
-    const ProposalStats stats = proposal_->stats();
-    summary.num_hypotheses = stats.num_hypotheses;
-    summary.inlier_ratio = stats.inlier_ratio;
-    summary.noise_px = stats.noise_px;
-    summary.degeneracy = stats.degeneracy;
-    const bool lost = stats.degeneracy == "too_few_matches" || stats.degeneracy == "low_inlier_ratio";
-    summary.tracking = lost ? "lost" : (lost_frames_ > 0 ? "reinitialised" : "ok");
-    lost_frames_ = lost ? lost_frames_ + 1 : 0;
-  }
   const auto t1 = std::chrono::steady_clock::now();
 
   std::vector<ParticleResult> results(n);
@@ -754,40 +757,12 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     particles_[i].log_weight = log_w[i];
     w[i] = std::exp(log_w[i]);
   }
-  summary.ess = EffectiveSampleSize(w);
-  summary.ess_ratio = summary.ess / n;
-  best_ = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
-
   // Estimates before resampling.
-  std::vector<SE3> poses(n);
-  double landmark_sum = 0;
-  for (int i = 0; i < n; ++i) {
-    poses[i] = particles_[i].T_w_c;
-    landmark_sum += static_cast<double>(ParticleLandmarks(particles_[i]).size());
-  }
-  T_w_c_mean_ = AveragePoses(poses, w);
-  summary.T_w_c_mean = T_w_c_mean_;
-  summary.T_w_c_best = particles_[best_].T_w_c;
-  summary.best_particle = best_;
-  summary.landmarks = static_cast<int>(ParticleLandmarks(particles_[best_]).size());
-  summary.mean_landmarks = landmark_sum / n;
+  Summarise(w, true, T_w_c_true, &summary);
   summary.associated = results[best_].associated;
   summary.gated = results[best_].gated;
   summary.new_landmarks = results[best_].created;
   summary.deleted_landmarks = results[best_].deleted;
-  if (T_w_c_true) {
-    summary.has_ground_truth = true;
-    const SE3 mean_inv = T_w_c_mean_.Inverse();
-    const Vector6d e = (mean_inv * *T_w_c_true).Log();
-    Matrix6d cov = Matrix6d::Zero();
-    for (int i = 0; i < n; ++i) {
-      const Vector6d d = (mean_inv * poses[i]).Log();
-      cov += w[i] * d * d.transpose();
-    }
-    Eigen::LLT<Matrix6d> llt(cov);
-    if (llt.info() == Eigen::Success) summary.nees = e.dot(llt.solve(e));
-    summary.position_error = (T_w_c_true->translation() - T_w_c_mean_.translation()).norm();
-  }
 
   // Adaptive resampling; copying a particle copies its map and history roots.
   if (!first && summary.ess_ratio < options_.resampling.ess_threshold) {
@@ -816,6 +791,60 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   summary.particles_ms = Ms(t1, t2);
   summary.resample_ms = Ms(t2, t3);
   summary.total_ms = Ms(t0, t3);
+  return summary;
+}
+
+void FastSlam::Summarise(const std::vector<double>& w, bool new_mean, const std::optional<SE3>& T_w_c_true,
+                         StepSummary* summary) {
+  const int n = static_cast<int>(particles_.size());
+  summary->ess = EffectiveSampleSize(w);
+  summary->ess_ratio = summary->ess / n;
+  best_ = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
+  std::vector<SE3> poses(n);
+  double landmark_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    poses[i] = particles_[i].T_w_c;
+    landmark_sum += static_cast<double>(ParticleLandmarks(particles_[i]).size());
+  }
+  if (new_mean) T_w_c_mean_ = AveragePoses(poses, w);
+  summary->T_w_c_mean = T_w_c_mean_;
+  summary->T_w_c_best = particles_[best_].T_w_c;
+  summary->best_particle = best_;
+  summary->landmarks = static_cast<int>(ParticleLandmarks(particles_[best_]).size());
+  summary->mean_landmarks = landmark_sum / n;
+  if (T_w_c_true) {
+    summary->has_ground_truth = true;
+    const SE3 mean_inv = T_w_c_mean_.Inverse();
+    const Vector6d e = (mean_inv * *T_w_c_true).Log();
+    Matrix6d cov = Matrix6d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Vector6d d = (mean_inv * poses[i]).Log();
+      cov += w[i] * d * d.transpose();
+    }
+    Eigen::LLT<Matrix6d> llt(cov);
+    if (llt.info() == Eigen::Success) summary->nees = e.dot(llt.solve(e));
+    summary->position_error = (T_w_c_true->translation() - T_w_c_mean_.translation()).norm();
+  }
+}
+
+StepSummary FastSlam::HoldFrame(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true,
+                                std::chrono::steady_clock::time_point t0, StepSummary summary) {
+  // Each particle's path gets its pose again; nothing else changes, and the
+  // previous frame stays the one the proposal pairs the next frame with.
+  const auto t1 = std::chrono::steady_clock::now();
+  std::vector<double> w(particles_.size());
+  for (size_t i = 0; i < particles_.size(); ++i) {
+    Particle& p = particles_[i];
+    p.history = ExtendHistory(p.history, step_, frame.frame_index, frame.timestamp, p.T_w_c);
+    w[i] = std::exp(p.log_weight);
+  }
+  // The estimate is the last one too: a resampled set's mean differs from it by noise.
+  Summarise(w, false, T_w_c_true, &summary);
+  ++step_;
+  const auto t2 = std::chrono::steady_clock::now();
+  summary.prepare_ms = Ms(t0, t1);
+  summary.particles_ms = Ms(t1, t2);
+  summary.total_ms = Ms(t0, t2);
   return summary;
 }
 

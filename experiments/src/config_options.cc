@@ -215,6 +215,9 @@ void BindRansacProposalOptions(Binder& b, RansacProposalOptions* o) {
           "the proposal's rotation-only re-check also needs Torr's GRIC to prefer the rotation");
   b.Field("standstill_rotation_deg", &o->standstill_rotation_deg);
   b.Field("standstill_sigma_translation", &o->standstill_sigma_translation, "m per frame");
+  b.Field("init_min_parallax_sigmas", &o->init_min_parallax_sigmas,
+          "rs_mono_5pt*: the first baseline waits for a frame pair whose median parallax "
+          "reaches this many pixel_sigma, holding the frames before; 0: the first pair with parallax");
   b.Field("p3p_max_relative_depth_sigma", &o->p3p_max_relative_depth_sigma);
   b.Field("map_update", &o->map_update,
           "rs_mono_5pt* / rs_stereo_3pt*: the hypotheses' mixture updated by the particle's "

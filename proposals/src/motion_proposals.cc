@@ -18,6 +18,7 @@ const char* ToString(ProposalDegeneracy degeneracy) {
     case ProposalDegeneracy::kTooFewMatches: return "too_few_matches";
     case ProposalDegeneracy::kStandstill: return "standstill";
     case ProposalDegeneracy::kPureRotation: return "pure_rotation";
+    case ProposalDegeneracy::kInitialising: return "initialising";
     case ProposalDegeneracy::kLowInlierRatio: return "low_inlier_ratio";
     case ProposalDegeneracy::kNoImu: return "no_imu";
   }

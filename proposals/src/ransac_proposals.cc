@@ -43,6 +43,8 @@ bool RansacProposalOptions::IsValid(std::string* error) const {
   if (!(degenerate_inflation >= 1)) return fail("ransac proposal: degenerate_inflation must be >= 1");
   if (!(standstill_rotation_deg >= 0) || !(standstill_sigma_translation > 0))
     return fail("ransac proposal: standstill_rotation_deg >= 0, standstill_sigma_translation > 0");
+  if (!(init_min_parallax_sigmas >= 0))
+    return fail("ransac proposal: init_min_parallax_sigmas must be >= 0");
   if (!(p3p_max_relative_depth_sigma > 0))
     return fail("ransac proposal: p3p_max_relative_depth_sigma must be positive");
   if (two_view.max_iterations < 0 || !(two_view.huber_px > 0))
@@ -138,6 +140,15 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   report_ = RansacProposalReport();
   result_ = RansacResult<RelativePose>();
   scale_rays_ = ScaleRays();
+  if (context.step <= last_step_) {  // a new sequence
+    initialised_ = false;
+    held_frames_ = 0;
+  }
+  last_step_ = context.step;
+  // Every frame the filter steps ends a hold; a held one (InitialiseOrHold) counts itself.
+  const int held_before = held_frames_;
+  held_frames_ = 0;
+  hold_ = false;
 
   // Correspondences: features tracked from the previous frame (by track id).
   std::unordered_map<int64_t, size_t> previous;
@@ -234,11 +245,52 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
                                                                       : ProposalDegeneracy::kPureRotation;
     return;
   }
+  if (!initialised_) {
+    held_frames_ = held_before;
+    InitialiseOrHold(f1, f2);
+    if (HoldsFrame()) return;
+  }
   // Each hypothesis's scale from its own triangulation (monocular_scale.h).
   scale_rays_ = MakeScaleRays(f1, ids);
   for (size_t k = 0; k < static_cast<size_t>(report_.hypotheses_used); ++k) {
     const auto& h = result_.hypotheses[k];
     AddScaleHypothesis(&scale_rays_, f2, h.model.R_1_2, h.model.t_1_2, h.inliers);
+  }
+}
+
+void RsMono5ptProposal::InitialiseOrHold(const std::vector<Eigen::Vector3d>& f1,
+                                         const std::vector<Eigen::Vector3d>& f2) {
+  const auto& best = result_.best();
+  const double min_parallax_deg = options_.init_min_parallax_sigmas * scale_options_.sigma_angle * 180.0 / M_PI;
+  const double parallax_deg = MeasureParallax(f1, f2, best.model.R_1_2, best.inliers).median_deg;
+  if (parallax_deg >= min_parallax_deg) {
+    initialised_ = true;
+    // The first baseline is a length per frame interval; this pair spans the
+    // frames held and itself. With one baseline over the demo street's first
+    // 3 frames the map's unit was a third, and its scale then grew by 70%
+    // over the 151 frames (ATE Sim(3) 1.30 m; 0.18 so).
+    scale_options_.initial_baseline *= held_frames_ + 1;
+    // The first baseline defines the unit, so it is not spread as an
+    // estimate: at fallback_relative_sigma (0.3) the weights drew the
+    // street's first step to 0.11 of its 0.15 (ATE 0.36 m).
+    if (options_.init_min_parallax_sigmas > 0)
+      scale_options_.fallback_relative_sigma = scale_options_.min_relative_sigma;
+    held_frames_ = 0;
+    return;
+  }
+  ++held_frames_;
+  hold_ = true;
+  report_.degeneracy = ProposalDegeneracy::kInitialising;
+  result_.report.degeneracy_reason = "initialising: median parallax " + std::to_string(parallax_deg) +
+                                     " deg, below " + std::to_string(min_parallax_deg) + " deg (" +
+                                     std::to_string(held_frames_) + " frames held)";
+  report_.ransac = result_.report;
+  // Density (not sampled by the filter, which holds the frame): the
+  // rotations, no translation.
+  for (auto& h : result_.hypotheses) {
+    h.model.t_1_2.setZero();
+    if (h.covariance.rows() == 5 && h.covariance.cols() == 5)
+      h.covariance = Eigen::Matrix3d(h.covariance.bottomRightCorner<3, 3>());
   }
 }
 
@@ -249,7 +301,8 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
   const size_t used = NumUsed(result_, options_.multi_hypothesis);
   SE3GaussianMixture q;
   const bool no_parallax = report_.degeneracy == ProposalDegeneracy::kStandstill ||
-                           report_.degeneracy == ProposalDegeneracy::kPureRotation;
+                           report_.degeneracy == ProposalDegeneracy::kPureRotation ||
+                           report_.degeneracy == ProposalDegeneracy::kInitialising;
   if (no_parallax) {
     // Rotation-only hypotheses. A pure rotation's translation, which the
     // images do not show, comes from the particle's velocity, sampled with
@@ -259,11 +312,20 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
     // frame's sampled step became the next frame's mean, and a hovering
     // camera random-walked with momentum (EuRoC V1_01's first 95 frames,
     // rs_mono_5pt: 5-16 cm, 5 seeds).
-    const bool standstill = report_.degeneracy == ProposalDegeneracy::kStandstill;
+    const bool standstill = report_.degeneracy == ProposalDegeneracy::kStandstill ||
+                            report_.degeneracy == ProposalDegeneracy::kInitialising;
+    // Before the map's unit is set (init_min_parallax_sigmas) no translation
+    // can be seen: the particles keep their position, to the translation
+    // floor in the unit the first baseline will set. With the standstill's
+    // 5 mm a frame there they random-walked (EuRoC V1_01 hovering: 1.4-4.0
+    // cm over 95 frames, 5 seeds).
+    const bool before_unit = !initialised_ && options_.init_min_parallax_sigmas > 0;
+    const double unit = before_unit ? options_.scale.initial_baseline : 1.0;
     const SE3 T_cv = SE3::Exp(particle.velocity * dt);
     const Eigen::Vector3d t_mean = standstill ? Eigen::Vector3d::Zero() : T_cv.translation();
-    const double sigma_t = standstill ? options_.standstill_sigma_translation
-                                      : std::max(options_.standstill_sigma_translation, 0.5 * t_mean.norm());
+    const double sigma_t = before_unit  ? options_.min_sigma_translation * unit
+                           : standstill ? options_.standstill_sigma_translation
+                                        : std::max(options_.standstill_sigma_translation, 0.5 * t_mean.norm());
     for (size_t k = 0; k < used; ++k) {
       const auto& h = result_.hypotheses[k];
       Matrix6d S = Matrix6d::Zero();
@@ -271,7 +333,7 @@ SE3GaussianMixture RsMono5ptProposal::HypothesisDensity(const Particle& particle
       if (h.covariance.rows() == 3 && h.covariance.cols() == 3)
         S.bottomRightCorner<3, 3>() = options_.covariance_scale * h.covariance;
       q.Add(particle.T_w_c * SE3(h.model.R_1_2, t_mean),
-            RegularizeCovariance(S, FloorStd(options_)), options_.multi_hypothesis ? h.weight : 1.0);
+            RegularizeCovariance(S, FloorStd(options_, unit)), options_.multi_hypothesis ? h.weight : 1.0);
     }
     if (scale_out) *scale_out = ScaleEstimate();
     if (!q.empty()) return q;
@@ -314,8 +376,18 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
 }
 
 PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
-  PoseSample s = SampleFrom(Density(*view.particle), rng);
-  if (report_.degeneracy == ProposalDegeneracy::kStandstill) s.velocity = Vector6d::Zero();
+  const Particle& particle = *view.particle;
+  PoseSample s = SampleFrom(Density(particle), rng);
+  if (report_.degeneracy == ProposalDegeneracy::kStandstill ||
+      report_.degeneracy == ProposalDegeneracy::kInitialising) {
+    s.velocity = Vector6d::Zero();
+  } else if (!initialised_ && options_.init_min_parallax_sigmas > 0 &&
+             report_.degeneracy == ProposalDegeneracy::kPureRotation && context_.dt > 0) {
+    // Before the unit is set, a rotation's translation noise is no speed.
+    Vector6d v = (particle.T_w_c.Inverse() * s.T_w_c).Log() / context_.dt;
+    v.head<3>().setZero();
+    s.velocity = v;
+  }
   return s;
 }
 

@@ -22,6 +22,7 @@
 // depends only on that particle and its stream).
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -170,6 +171,14 @@ class FastSlam {
   // when it gives no landmark (no valid 3D point).
   bool SightingOf(const Feature& feature, const Eigen::Vector3d& z, const FrameMeasurements& frame,
                   FirstSighting* sighting) const;
+  // The summary's estimates from the particles and their weights w (sum 1):
+  // ESS, best particle, mean pose (recomputed if new_mean), landmark counts,
+  // errors against the truth.
+  void Summarise(const std::vector<double>& w, bool new_mean, const std::optional<SE3>& T_w_c_true,
+                 StepSummary* summary);
+  // A frame the proposal holds (Proposal::HoldsFrame): the last poses again.
+  StepSummary HoldFrame(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true,
+                        std::chrono::steady_clock::time_point t0, StepSummary summary);
   // This step's first-sighting table and the association's view of it.
   void UpdateFirstSightings(const FrameMeasurements& frame, FrameAssociation* association);
   // Every particle that holds the first sighting of `id` gets its landmark in

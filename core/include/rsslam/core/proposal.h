@@ -86,6 +86,11 @@ class Proposal {
   // One pose for one particle.
   virtual PoseSample Sample(const ParticleView& particle, CounterRng& rng) const = 0;
   virtual ProposalStats stats() const { return {}; }
+  // After Prepare: this frame is not measured yet (a monocular start waiting
+  // for parallax). The filter then keeps the particles, their maps and the
+  // previous frame as they are and gives the last pose again, so the next
+  // frame is paired with the same earlier one.
+  virtual bool HoldsFrame() const { return false; }
 };
 
 }  // namespace rsslam

@@ -38,9 +38,11 @@ enum class ProposalDegeneracy {
   kPureRotation,    // no parallax, but rotation
   kLowInlierRatio,  // RANSAC found no model with enough support
   kNoImu,           // imu: no samples between the frames
+  kInitialising,    // monocular: too little parallax yet to set the map's unit
 };
 // "none" (ToString gives "" for kNone in ProposalStats::degeneracy),
-// "too_few_matches", "standstill", "pure_rotation", "low_inlier_ratio", "no_imu".
+// "too_few_matches", "standstill", "pure_rotation", "low_inlier_ratio", "no_imu",
+// "initialising".
 const char* ToString(ProposalDegeneracy degeneracy);
 
 // log N(x; 0, S) from the Cholesky factor of S; -inf when S is not positive definite.

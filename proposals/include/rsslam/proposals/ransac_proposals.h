@@ -74,6 +74,28 @@ struct RansacProposalOptions {
   bool pure_rotation_gric = true;
   double standstill_rotation_deg = 0.15;  // no-parallax rotation below this: standstill
   double standstill_sigma_translation = 0.005;  // m per frame, zero-motion hypotheses
+  // Monocular initialisation, as PTAM's and ORB-SLAM's initialisers wait for
+  // parallax. The first translation takes the first baseline
+  // (scale.initial_baseline) and so sets the map's unit. It is committed only
+  // on a frame pair whose best hypothesis's inliers have a median
+  // rotation-compensated parallax of at least this many image-noise sigmas
+  // (the configured pixel_sigma); 4 = 1 / scale.max_relative_depth_sigma, so
+  // half the points triangulated from the pair have depths the next frame's
+  // scale can use. A frame with less is held (degeneracy "initialising",
+  // Proposal::HoldsFrame): the filter keeps its previous frame, so a slow
+  // start gathers parallax against it, and the first baseline is per frame
+  // interval the pair spans. A standstill is stepped as before (its rotation
+  // kept, no translation): held too, a hovering camera's tracks gathered
+  // 0.67 degrees of false parallax against frame 0 by frame 78 (EuRoC V1_01,
+  // 1.3 mm by the ground truth) and took 78 baselines. Before, each frame of a hovering camera whose
+  // flow was above the noise but too small to triangulate took the first
+  // baseline again: EuRoC V1_01's first 95 frames (hovering within 2 mm),
+  // rs_mono_5pt moved 3.3-10.4 cm (5 seeds). Pure rotations before that
+  // turn but do not translate (to the floor, min_sigma_translation in the
+  // unit the first baseline will set). 0: the first pair with parallax
+  // initialises, with the first baseline's spread (fallback_relative_sigma;
+  // otherwise min_relative_sigma: the baseline defines the unit).
+  double init_min_parallax_sigmas = 4.0;
   // p3p_map: a landmark counts with a relative depth std below this.
   double p3p_max_relative_depth_sigma = 0.2;
   // rs_mono_5pt* and rs_stereo_3pt*: the hypotheses' mixture is the prior
@@ -114,14 +136,24 @@ class RsMono5ptProposal : public Proposal {
   SE3GaussianMixture Density(const Particle& particle, ScaleEstimate* scale = nullptr) const;
   // The hypotheses' mixture alone, composed with the particle's pose.
   SE3GaussianMixture HypothesisDensity(const Particle& particle, ScaleEstimate* scale = nullptr) const;
+  bool HoldsFrame() const override { return hold_; }
+  // The map's unit has been set (init_min_parallax_sigmas).
+  bool initialised() const { return initialised_; }
 
  private:
+  // Before the unit is set: initialise on this pair, or hold the frame.
+  void InitialiseOrHold(const std::vector<Eigen::Vector3d>& f1, const std::vector<Eigen::Vector3d>& f2);
+
   RansacProposalOptions options_;
   ProposalContext context_;
   RansacResult<RelativePose> result_;
   ScaleRays scale_rays_;  // of the hypotheses used
   MonocularScaleOptions scale_options_;  // sigma_angle of this frame
   RansacProposalReport report_;
+  bool initialised_ = false;
+  bool hold_ = false;    // this frame (HoldsFrame)
+  int held_frames_ = 0;  // held since the previous frame the filter stepped
+  int last_step_ = -1;
 };
 
 // Stereo 3-point proposal.
