@@ -306,7 +306,6 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   FastSlamOptions options;
   options.num_particles = 20;
   options.num_threads = 2;
-  options.seed = 4;
   options.resampling.ess_threshold = 0.9;
   options.active_window = c.active_window;
   options.far_points_inverse_depth = c.kind == SensorKind::kStereo;
@@ -418,8 +417,7 @@ TEST(FastSlam, RobustLikelihoodKeepsParticlesAliveWithOneHugeOutlier) {
     Scenario sc = MakeStereoScenario(12, 0.0, 40, 5);
     FastSlamOptions options;
     options.num_particles = 100;
-    options.seed = 4;
-    options.resampling.ess_threshold = 1.0;  // resample every frame: fresh weights each step
+    options.resampling.ess_threshold = 1.0;
     options.gate_chi2_3dof = gate;
     // Jitter small against the measurement precision: weights stay even.
     auto proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.0002, 0.00005);
@@ -742,13 +740,17 @@ class HoldingOdometryProposal : public NoisyOdometryProposal {
 };
 
 // A held frame changes nothing but the paths: every particle, weight and map
-// stays, its pose is the last one again, and the next frame is paired with
-// the frame before the hold (the monocular initialisation's reference).
+// stays, the best particle and the mean pose are the last ones again, and the
+// next frame is paired with the frame before the hold (the monocular
+// initialisation's reference). Resampling on every step, so that the weights
+// are all equal when the hold starts.
 TEST(FastSlam, AHeldFrameKeepsTheFilterAndItsPreviousFrame) {
   Scenario sc = MakeScenario(SensorKind::kMono, 6, 0.0, 100, 12);
   FastSlamOptions options;
   options.num_particles = 6;
   options.num_threads = 1;
+  options.resampling.ess_threshold = 1.0;
+  options.seed = 2;
   auto proposal = std::make_shared<HoldingOdometryProposal>(sc.truth, std::vector<int>{2, 3});
   FastSlam slam(options, sc.sensor, proposal);
   slam.Initialize(sc.truth[0].T_w_c);
@@ -762,9 +764,15 @@ TEST(FastSlam, AHeldFrameKeepsTheFilterAndItsPreviousFrame) {
   EXPECT_EQ(proposal->paired_with, (std::vector<int>{0, 1, 1, 1, 4}));
   const double frame_dt = sc.truth[1].timestamp - sc.truth[0].timestamp;
   EXPECT_NEAR(proposal->dts[3], 3 * frame_dt, 1e-9) << "frame 4 spans the hold";
+  ASSERT_TRUE(steps[1].resampled);
+  // Equal weights would make particle 0 the best: the seed makes it another.
+  ASSERT_NE(steps[2].best_particle, 0) << "the test needs a best particle other than the first";
   for (int i : {2, 3}) {
     EXPECT_EQ(steps[i].degeneracy, "initialising");
+    EXPECT_FALSE(steps[i].resampled) << i;
     EXPECT_TRUE(SameBits(steps[i].T_w_c_mean, steps[1].T_w_c_mean)) << i;
+    EXPECT_EQ(steps[i].best_particle, steps[2].best_particle) << i;  // steps[1]'s is before resampling
+    EXPECT_TRUE(SameBits(steps[i].T_w_c_best, steps[1].T_w_c_best)) << i;
     EXPECT_EQ(steps[i].landmarks, steps[1].landmarks) << i;
     EXPECT_EQ(steps[i].associated, 0) << i;
   }

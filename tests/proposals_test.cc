@@ -642,7 +642,7 @@ TEST(RsMono5pt, SlowSidewaysStartIsNotAStandstill) {
   auto run = [&](bool gric, bool hold) {
     ProposalOptions po = TestOptions(scene);
     po.ransac.pure_rotation_gric = gric;
-    if (!hold) po.ransac.init_min_parallax_sigmas = 0;
+    po.ransac.init_min_parallax_sigmas = hold ? RansacProposalOptions().init_min_parallax_sigmas : 0.0;
     Outcome out;
     RsMono5ptProposal labels(po.ransac);
     for (int k = 1; k < frames; ++k) {

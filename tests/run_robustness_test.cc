@@ -143,15 +143,13 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
 }
 
 // Issue 5: on the static EuRoC excerpt (V1_01_easy's first 95 frames; the
-// MAV hovers, 2 mm and 0.2 degrees by the ground truth) a stereo run drifts
-// less than 5 cm and 1 degree. Measured over seeds 1-5 at 100 particles:
-// at most 1.2 cm and 0.52 degrees. (Monocular does not meet it yet: 5-16 cm
-// over the same seeds, from the standstill frames' random walk.)
-// The static EuRoC excerpt (the MAV stands within 2 mm and 0.2 degrees by
-// the ground truth). Monocular: most frames are standstills, and the few
-// whose flow is above the noise never reach the parallax that would set the
-// map's unit (init_min_parallax_sigmas), so they are held and the path stays
-// put. Before the hold, each took the first baseline: 3.3-10.4 cm (5 seeds).
+// MAV hovers, 2 mm and 0.2 degrees by the ground truth) mono and stereo runs
+// drift less than 5 cm and 1 degree. Seeds 1-5 at 100 particles: stereo at
+// most 1.2 cm and 0.52 degrees; mono 0.26 cm and 0.25 degrees. Monocular:
+// most frames are standstills, and the few whose flow is above the noise
+// never reach the parallax that would set the map's unit
+// (init_min_parallax_sigmas), so they are held and no frame translates.
+// Before the hold each took the first baseline: 3.3-10.4 cm.
 TEST(EurocStatic, MonoAndStereoDriftLessThan5cmAnd1Degree) {
   RSSLAM_REQUIRE_SHARED_DATA(euroc, "euroc/V1_01_easy_head95");
   TempDir tmp;
@@ -179,6 +177,7 @@ TEST(EurocStatic, MonoAndStereoDriftLessThan5cmAnd1Degree) {
       EXPECT_LT(turned * 180 / M_PI, 1.0) << name;
       if (sensor == "mono") {
         EXPECT_GT(labels["initialising"], 0) << "the excerpt no longer tests the hold";
+        EXPECT_EQ(labels[""], 1) << "only frame 0 unlabelled: the unit is never set";
       }
     }
   }
@@ -188,8 +187,8 @@ TEST(EurocStatic, MonoAndStereoDriftLessThan5cmAnd1Degree) {
 // metres away): frames 1 and 2 show flow above the noise but too little
 // parallax to triangulate. They are held at the first pose, and frame 3,
 // paired with frame 0, takes the first baseline once per frame it spans;
-// the unit it sets holds (the later steps over the true ones stay within 30%
-// of the first's). Without the hold frame 1 takes the baseline alone.
+// the unit it sets holds (the median later step over the true one is within
+// 30% of the first's). Without the hold frame 1 takes the baseline alone.
 TEST(MonoInitialisation, TheStreetsSlowStartIsHeldUntilItCanSetTheUnit) {
   TempDir tmp;
   const double baseline = 0.05;  // scale.initial_baseline's default
@@ -226,6 +225,7 @@ TEST(MonoInitialisation, TheStreetsSlowStartIsHeldUntilItCanSetTheUnit) {
   std::vector<double> later;  // step over true step, frames that move
   for (size_t k = first + 1; k < labels.size(); ++k)
     if (labels[k].empty()) later.push_back(step(est, k - 1, k) / step(truth, k - 1, k));
+  ASSERT_FALSE(later.empty());
   std::sort(later.begin(), later.end());
   const Trajectory unheld = ReadTumTrajectory((tmp.path() / "unheld" / "trajectory.tum").string());
   const auto unheld_labels = Column(tmp.path() / "unheld" / "steps.csv", "degeneracy");

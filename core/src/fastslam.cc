@@ -799,7 +799,7 @@ void FastSlam::Summarise(const std::vector<double>& w, bool new_mean, const std:
   const int n = static_cast<int>(particles_.size());
   summary->ess = EffectiveSampleSize(w);
   summary->ess_ratio = summary->ess / n;
-  best_ = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
+  if (new_mean) best_ = static_cast<int>(std::max_element(w.begin(), w.end()) - w.begin());
   std::vector<SE3> poses(n);
   double landmark_sum = 0;
   for (int i = 0; i < n; ++i) {
@@ -838,7 +838,9 @@ StepSummary FastSlam::HoldFrame(const FrameMeasurements& frame, const std::optio
     p.history = ExtendHistory(p.history, step_, frame.frame_index, frame.timestamp, p.T_w_c);
     w[i] = std::exp(p.log_weight);
   }
-  // The estimate is the last one too: a resampled set's mean differs from it by noise.
+  // The estimates are the last ones too: a resampled set's mean differs from
+  // it by noise, and its weights are all equal (best_ stays the copy of the
+  // best particle that Step kept).
   Summarise(w, false, T_w_c_true, &summary);
   ++step_;
   const auto t2 = std::chrono::steady_clock::now();

@@ -270,11 +270,13 @@ void RsMono5ptProposal::InitialiseOrHold(const std::vector<Eigen::Vector3d>& f1,
     // 3 frames the map's unit was a third, and its scale then grew by 70%
     // over the 151 frames (ATE Sim(3) 1.30 m; 0.18 so).
     scale_options_.initial_baseline *= held_frames_ + 1;
-    // The first baseline defines the unit, so it is not spread as an
-    // estimate: at fallback_relative_sigma (0.3) the weights drew the
-    // street's first step to 0.11 of its 0.15 (ATE 0.36 m).
-    if (options_.init_min_parallax_sigmas > 0)
-      scale_options_.fallback_relative_sigma = scale_options_.min_relative_sigma;
+    // Over held frames it is not spread as an estimate either: the first
+    // baseline defines the unit, and the landmarks' prior depth pulls a
+    // step with that much parallax. At fallback_relative_sigma (0.3) the
+    // weights drew the street's first step to 0.11 of its 0.15 (ATE 0.36 m).
+    // A first step from the previous frame keeps the spread (with the 2%
+    // spread there too, KITTI 01's median ATE went from 0.36 to 0.41 m).
+    if (held_frames_ > 0) scale_options_.fallback_relative_sigma = scale_options_.min_relative_sigma;
     held_frames_ = 0;
     return;
   }
@@ -381,9 +383,10 @@ PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) 
   if (report_.degeneracy == ProposalDegeneracy::kStandstill ||
       report_.degeneracy == ProposalDegeneracy::kInitialising) {
     s.velocity = Vector6d::Zero();
-  } else if (!initialised_ && options_.init_min_parallax_sigmas > 0 &&
-             report_.degeneracy == ProposalDegeneracy::kPureRotation && context_.dt > 0) {
-    // Before the unit is set, a rotation's translation noise is no speed.
+  } else if (!initialised_ && options_.init_min_parallax_sigmas > 0 && context_.dt > 0) {
+    // Before the unit is set, the translation a rotation or a lost frame's
+    // fallback samples is noise, no speed (it would set the unit instead of
+    // the first baseline).
     Vector6d v = (particle.T_w_c.Inverse() * s.T_w_c).Log() / context_.dt;
     v.head<3>().setZero();
     s.velocity = v;

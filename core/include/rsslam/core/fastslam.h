@@ -172,8 +172,8 @@ class FastSlam {
   bool SightingOf(const Feature& feature, const Eigen::Vector3d& z, const FrameMeasurements& frame,
                   FirstSighting* sighting) const;
   // The summary's estimates from the particles and their weights w (sum 1):
-  // ESS, best particle, mean pose (recomputed if new_mean), landmark counts,
-  // errors against the truth.
+  // ESS, landmark counts, errors against the truth; with new_mean the best
+  // particle and the mean pose are chosen anew (otherwise kept).
   void Summarise(const std::vector<double>& w, bool new_mean, const std::optional<SE3>& T_w_c_true,
                  StepSummary* summary);
   // A frame the proposal holds (Proposal::HoldsFrame): the last poses again.

@@ -119,6 +119,7 @@ class LoopClosureProposal : public Proposal {
   void Prepare(const ProposalContext& context) override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override { return inner_->stats(); }
+  bool HoldsFrame() const override { return inner_->HoldsFrame(); }
 
   // For the next Prepare() only.
   void SetAnchors(std::vector<std::pair<int64_t, int64_t>> track_landmark);

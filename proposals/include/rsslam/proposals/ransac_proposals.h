@@ -25,6 +25,9 @@
 // a slow forward motion (a few cm a frame, points metres away) can have no
 // more parallax than noise and be labelled pure_rotation too: then the
 // translation comes from the motion model, the rotation from the images.
+// Before the first translation sets a monocular map's unit, a frame whose
+// parallax cannot triangulate is held ("initialising",
+// init_min_parallax_sigmas).
 #pragma once
 
 #include <memory>
@@ -81,20 +84,23 @@ struct RansacProposalOptions {
   // rotation-compensated parallax of at least this many image-noise sigmas
   // (the configured pixel_sigma); 4 = 1 / scale.max_relative_depth_sigma, so
   // half the points triangulated from the pair have depths the next frame's
-  // scale can use. A frame with less is held (degeneracy "initialising",
-  // Proposal::HoldsFrame): the filter keeps its previous frame, so a slow
-  // start gathers parallax against it, and the first baseline is per frame
-  // interval the pair spans. A standstill is stepped as before (its rotation
-  // kept, no translation): held too, a hovering camera's tracks gathered
-  // 0.67 degrees of false parallax against frame 0 by frame 78 (EuRoC V1_01,
-  // 1.3 mm by the ground truth) and took 78 baselines. Before, each frame of a hovering camera whose
-  // flow was above the noise but too small to triangulate took the first
-  // baseline again: EuRoC V1_01's first 95 frames (hovering within 2 mm),
-  // rs_mono_5pt moved 3.3-10.4 cm (5 seeds). Pure rotations before that
-  // turn but do not translate (to the floor, min_sigma_translation in the
-  // unit the first baseline will set). 0: the first pair with parallax
-  // initialises, with the first baseline's spread (fallback_relative_sigma;
-  // otherwise min_relative_sigma: the baseline defines the unit).
+  // scale can use. Before, each frame of a hovering camera whose flow was
+  // above the noise but too small to triangulate took the first baseline
+  // again: EuRoC V1_01's first 95 frames (within 2 mm), rs_mono_5pt moved
+  // 3.3-10.4 cm (5 seeds).
+  // - A frame with less is held (degeneracy "initialising",
+  //   Proposal::HoldsFrame): the filter keeps its previous frame, so a slow
+  //   start gathers parallax against it. The first step then takes one
+  //   baseline per frame interval it spans, with the spread
+  //   scale.min_relative_sigma when it spans held frames.
+  // - A standstill is stepped (rotation kept, no translation). Held too, the
+  //   hovering camera's tracks gathered 0.67 degrees of false parallax against
+  //   frame 0 by frame 78 (1.3 mm by the ground truth) and took 78 baselines.
+  // - Standstills and pure rotations before the unit is set do not
+  //   translate beyond the floor (min_sigma_translation in the unit the
+  //   first baseline will set); they and lost frames leave no translation
+  //   velocity.
+  // 0: the first pair with parallax initialises, as before.
   double init_min_parallax_sigmas = 4.0;
   // p3p_map: a landmark counts with a relative depth std below this.
   double p3p_max_relative_depth_sigma = 0.2;
