@@ -142,12 +142,11 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
   scale_rays_ = ScaleRays();
   if (context.step <= last_step_) {  // a new sequence
     initialised_ = false;
-    held_frames_ = 0;
+    hold_ = false;
   }
   last_step_ = context.step;
-  // Every frame the filter steps ends a hold; a held one (InitialiseOrHold) counts itself.
-  const int held_before = held_frames_;
-  held_frames_ = 0;
+  // The frames held since the filter last stepped one (InitialiseOrHold counts them).
+  if (!hold_) held_frames_ = 0;
   hold_ = false;
 
   // Correspondences: features tracked from the previous frame (by track id).
@@ -246,7 +245,6 @@ void RsMono5ptProposal::Prepare(const ProposalContext& context) {
     return;
   }
   if (!initialised_) {
-    held_frames_ = held_before;
     InitialiseOrHold(f1, f2);
     if (HoldsFrame()) return;
   }
@@ -277,7 +275,6 @@ void RsMono5ptProposal::InitialiseOrHold(const std::vector<Eigen::Vector3d>& f1,
     // A first step from the previous frame keeps the spread (with the 2%
     // spread there too, KITTI 01's median ATE went from 0.36 to 0.41 m).
     if (held_frames_ > 0) scale_options_.fallback_relative_sigma = scale_options_.min_relative_sigma;
-    held_frames_ = 0;
     return;
   }
   ++held_frames_;

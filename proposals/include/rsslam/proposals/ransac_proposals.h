@@ -158,7 +158,7 @@ class RsMono5ptProposal : public Proposal {
   RansacProposalReport report_;
   bool initialised_ = false;
   bool hold_ = false;    // this frame (HoldsFrame)
-  int held_frames_ = 0;  // held since the previous frame the filter stepped
+  int held_frames_ = 0;  // held since the filter last stepped a frame
   int last_step_ = -1;
 };
 
