@@ -306,6 +306,7 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   FastSlamOptions options;
   options.num_particles = 20;
   options.num_threads = 2;
+  options.seed = 4;
   options.resampling.ess_threshold = 0.9;
   options.active_window = c.active_window;
   options.far_points_inverse_depth = c.kind == SensorKind::kStereo;
@@ -417,7 +418,8 @@ TEST(FastSlam, RobustLikelihoodKeepsParticlesAliveWithOneHugeOutlier) {
     Scenario sc = MakeStereoScenario(12, 0.0, 40, 5);
     FastSlamOptions options;
     options.num_particles = 100;
-    options.resampling.ess_threshold = 1.0;
+    options.seed = 4;
+    options.resampling.ess_threshold = 1.0;  // resample every frame: fresh weights each step
     options.gate_chi2_3dof = gate;
     // Jitter small against the measurement precision: weights stay even.
     auto proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.0002, 0.00005);

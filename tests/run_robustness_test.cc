@@ -148,7 +148,8 @@ TEST_F(DegenerateRun, PureRotationIsReportedAndTheCameraTurnsInPlace) {
 // most 1.2 cm and 0.52 degrees; mono 0.26 cm and 0.25 degrees. Monocular:
 // most frames are standstills, and the few whose flow is above the noise
 // never reach the parallax that would set the map's unit
-// (init_min_parallax_sigmas), so they are held and no frame translates.
+// (init_min_parallax_sigmas), so they are held and no frame takes the first
+// baseline (the rest translate by the floor only).
 // Before the hold each took the first baseline: 3.3-10.4 cm.
 TEST(EurocStatic, MonoAndStereoDriftLessThan5cmAnd1Degree) {
   RSSLAM_REQUIRE_SHARED_DATA(euroc, "euroc/V1_01_easy_head95");
