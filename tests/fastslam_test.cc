@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -792,6 +793,77 @@ TEST(FastSlam, AHeldFrameKeepsTheFilterAndItsPreviousFrame) {
   EXPECT_TRUE(SameBits(path[2].T_w_c, path[1].T_w_c));
   EXPECT_TRUE(SameBits(path[3].T_w_c, path[1].T_w_c));
   EXPECT_LT((path[5].T_w_c.translation() - sc.truth[5].T_w_c.translation()).norm(), 0.1);
+}
+
+// Noisy odometry with per-state work (Proposal::PrepareParticle): counts
+// its calls and checks that every Sample gets the work done for its own
+// particle's state.
+class StateDensityProposal : public NoisyOdometryProposal {
+ public:
+  explicit StateDensityProposal(Trajectory truth) : NoisyOdometryProposal(std::move(truth), 0.01, 0.002) {}
+  struct PoseDensity : ParticleDensity {
+    SE3 T_w_c;
+    Vector6d velocity;
+    const void* map_root = nullptr;
+    const Particle* prepared_for = nullptr;  // not read: another thread steps it
+  };
+  std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& view) const override {
+    ++prepared;
+    auto d = std::make_shared<PoseDensity>();
+    d->T_w_c = view.particle->T_w_c;
+    d->velocity = view.particle->velocity;
+    d->map_root = view.particle->map.root().get();
+    d->prepared_for = view.particle;
+    return d;
+  }
+  PoseSample Sample(const ParticleView& view, CounterRng& rng) const override {
+    const auto* d = dynamic_cast<const PoseDensity*>(view.density);
+    if (!d) {
+      ++without_density;
+    } else {
+      if (!SameBits(d->T_w_c, view.particle->T_w_c) || d->velocity != view.particle->velocity ||
+          d->map_root != view.particle->map.root().get())
+        ++wrong_density;
+      if (d->prepared_for != view.particle) ++shared;
+    }
+    return NoisyOdometryProposal::Sample(view, rng);
+  }
+  mutable std::atomic<int> prepared{0}, without_density{0}, wrong_density{0}, shared{0};
+};
+
+// Resampled copies of one particle share their state until the next step
+// moves them: the proposal's per-state work runs once for each distinct
+// state, and every particle draws with its own state's.
+TEST(FastSlam, ProposalWorkRunsOncePerDistinctParticleState) {
+  Scenario sc = MakeStereoScenario(6, 0.0, 80, 3);
+  FastSlamOptions options;
+  options.num_particles = 40;
+  options.num_threads = 2;
+  options.resampling.ess_threshold = 1.0;  // resample on every step
+  auto proposal = std::make_shared<StateDensityProposal>(sc.truth);
+  FastSlam slam(options, sc.sensor, proposal);
+  slam.Initialize(sc.truth[0].T_w_c);
+  int total_distinct = 0;
+  for (int i = 0; i < 6; ++i) {
+    // Distinct states before the step: by pose bits, which copies share and
+    // a noisy step makes unique.
+    std::vector<const Particle*> distinct;
+    for (const Particle& p : slam.particles())
+      if (std::none_of(distinct.begin(), distinct.end(),
+                       [&](const Particle* q) { return SameBits(q->T_w_c, p.T_w_c); }))
+        distinct.push_back(&p);
+    const int before = proposal->prepared;
+    const StepSummary s = slam.Step(sc.sim->Frame(i), sc.truth[i].T_w_c);
+    if (i == 0) continue;  // the first frame draws nothing
+    ASSERT_TRUE(s.resampled) << i;
+    EXPECT_EQ(proposal->prepared - before, static_cast<int>(distinct.size())) << i;
+    total_distinct += static_cast<int>(distinct.size());
+  }
+  EXPECT_EQ(proposal->without_density, 0);
+  EXPECT_EQ(proposal->wrong_density, 0);
+  // Steps 2-5 start from resampled copies: fewer states than particles.
+  EXPECT_LT(total_distinct, 5 * options.num_particles);
+  EXPECT_EQ(proposal->shared, 5 * options.num_particles - total_distinct);
 }
 
 // With far_points_inverse_depth, stereo landmarks start in XYZ or inverse

@@ -166,6 +166,23 @@ void CheckSamplesAndDensity(ProposalType type, bool map_update) {
     EXPECT_TRUE(SameBits(sa.T_w_c, sb.T_w_c));
     EXPECT_EQ(std::memcmp(&sa.log_q, &sb.log_q, sizeof(double)), 0);
   }
+  // The filter's shared per-state work (PrepareParticle) gives the same draw
+  // as Sample's own; the mixture proposals have it.
+  {
+    const std::shared_ptr<const ParticleDensity> density = proposal->PrepareParticle(view);
+    const bool mixture_proposal = type != ProposalType::kConstantVelocity && type != ProposalType::kP3PMap &&
+                                  type != ProposalType::kImu;
+    EXPECT_EQ(density != nullptr, mixture_proposal) << ToString(type);
+    const ParticleView shared{0, view.particle, density.get()};
+    CounterRng a(9, k, 0, RngStream::kProposal), b(9, k, 0, RngStream::kProposal);
+    const PoseSample sa = proposal->Sample(view, a), sb = proposal->Sample(shared, b);
+    EXPECT_TRUE(SameBits(sa.T_w_c, sb.T_w_c)) << ToString(type);
+    EXPECT_EQ(std::memcmp(&sa.log_q, &sb.log_q, sizeof(double)), 0) << ToString(type);
+    ASSERT_EQ(sa.log_prior.has_value(), sb.log_prior.has_value());
+    if (sa.log_prior) {
+      EXPECT_EQ(std::memcmp(&*sa.log_prior, &*sb.log_prior, sizeof(double)), 0);
+    }
+  }
 
   // Samples, the tangent at their mean.
   const int n = type == ProposalType::kP3PMap ? 1500 : 4000;

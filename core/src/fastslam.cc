@@ -369,14 +369,14 @@ void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssocia
 
 void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
                               const FrameAssociation& association, bool first,
-                              ParticleResult* result) {
+                              const ParticleDensity* density, ParticleResult* result) {
   Particle& particle = particles_[i];
   const SE3 T_prev = particle.T_w_c;
   SE3 T_w_c = T_prev;
   if (!first) {
     CounterRng rng(options_.seed, static_cast<uint64_t>(step_), static_cast<uint64_t>(i),
                    RngStream::kProposal);
-    const PoseSample sample = proposal_->Sample(ParticleView{i, &particle}, rng);
+    const PoseSample sample = proposal_->Sample(ParticleView{i, &particle, density}, rng);
     T_w_c = sample.T_w_c;
     T_w_c.Normalize();
     const double dt = context.dt;
@@ -404,12 +404,15 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   for (const PoseHistory* h = particle.history.get();
        h && static_cast<int>(recent_poses.size()) < options_.active_window + 2; h = h->parent.get())
     recent_poses.push_back(&h->T_w_c);
-  auto make_landmark = [&](const FirstSighting& sighting, bool with_covariance = true) {
+  auto pose_at_sighting = [&](const FirstSighting& sighting) -> const SE3& {
     const size_t back = static_cast<size_t>(step_ - sighting.step);
     const SE3* pose = back < recent_poses.size() ? recent_poses[back]
                                                  : PoseAtStep(particle.history.get(), sighting.step);
     if (!pose) throw std::logic_error("first sighting older than the particle's path");
-    return sightings.MakeLandmark(sighting, *pose, with_covariance);
+    return *pose;
+  };
+  auto make_landmark = [&](const FirstSighting& sighting) {
+    return sightings.MakeLandmark(sighting, pose_at_sighting(sighting));
   };
 
   const int dim = sensor_.Dim();
@@ -617,15 +620,22 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   for (size_t j = 0; j < found.size(); ++j) (*unobserved)[lookup_at[j]].landmark = found[j];
   int held_sightings = association.num_new_sightings;
   for (UnobservedLandmark& e : *unobserved) {
-    Landmark point;  // of a held first sighting, without P: for the visibility test only
-    const Landmark* l = e.landmark;
-    if (e.first_sighting) {
-      point = make_landmark(*e.first_sighting, /*with_covariance=*/false);
-      l = &point;
+    bool visible = false;
+    int observed = 0, predicted = 0;  // the landmark's counts
+    if (const FirstSighting* s = e.first_sighting) {
+      double w = 1.0;
+      const Eigen::Vector3d h = sightings.HomogeneousInCamera(*s, pose_at_sighting(*s), T_w_c, &w);
+      visible = PredictedVisible(sensor_, h, w);
+      observed = FirstSightings::kObserved;
+      predicted = FirstSightings::kPredicted;
+    } else if (const Landmark* l = e.landmark) {
+      visible = PredictedVisible(sensor_, *l, T_w_c);
+      observed = l->num_observed;
+      predicted = l->num_predicted;
     }
-    if (l && PredictedVisible(sensor_, *l, T_w_c)) {
+    if (visible) {
       ++e.predicted_since_seen;
-      if (poorly_observed(l->num_observed, l->num_predicted + e.predicted_since_seen)) {
+      if (poorly_observed(observed, predicted + e.predicted_since_seen)) {
         if (e.first_sighting) ++result->deleted;  // in no map: nothing to erase
         else erase(e.id);
         e.landmark = nullptr;
@@ -640,6 +650,26 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   std::sort(pending.begin(), pending.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   map.SetSorted(pending);
+}
+
+std::vector<int> FastSlam::FirstOfSameState() const {
+  // Copies share their map, path, lists and table (particle.h) and have the
+  // same pose and velocity bits; the pose is compared too, in case a caller
+  // moved one copy without extending its path.
+  auto same = [](const Particle& a, const Particle& b) {
+    return a.history == b.history && a.map.root() == b.map.root() && a.unobserved == b.unobserved &&
+           a.first_sightings == b.first_sightings && a.num_first_sightings == b.num_first_sightings &&
+           a.T_w_c.rotation() == b.T_w_c.rotation() && a.T_w_c.translation() == b.T_w_c.translation() &&
+           a.velocity == b.velocity;
+  };
+  const int n = static_cast<int>(particles_.size());
+  std::vector<int> first(n);
+  std::unordered_map<const PoseHistory*, int> by_history;  // the first particle on each path node
+  for (int i = 0; i < n; ++i) {
+    const auto [it, inserted] = by_history.emplace(particles_[i].history.get(), i);
+    first[i] = !inserted && same(particles_[it->second], particles_[i]) ? it->second : i;
+  }
+  return first;
 }
 
 StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true) {
@@ -723,7 +753,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   if (first) {
     // All particles sit at the same pose and initialisation is deterministic:
     // build the first map once and share it.
-    UpdateParticle(0, context, frame, association, first, &results[0]);
+    UpdateParticle(0, context, frame, association, first, nullptr, &results[0]);
     for (int i = 1; i < n; ++i) {
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
@@ -733,8 +763,18 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
       results[i] = results[0];
     }
   } else {
+    // The proposal's per-state work once per distinct state, then every particle.
+    const std::vector<int> same_as = FirstOfSameState();
+    std::vector<int> distinct;
+    for (int i = 0; i < n; ++i)
+      if (same_as[i] == i) distinct.push_back(i);
+    std::vector<std::shared_ptr<const ParticleDensity>> densities(n);
+    pool_->ParallelFor(static_cast<int>(distinct.size()), [&](int d) {
+      const int i = distinct[d];
+      densities[i] = proposal_->PrepareParticle(ParticleView{i, &particles_[i]});
+    });
     pool_->ParallelFor(n, [&](int i) {
-      UpdateParticle(i, context, frame, association, first, &results[i]);
+      UpdateParticle(i, context, frame, association, first, densities[same_as[i]].get(), &results[i]);
     });
   }
   first_sightings_ = association.sightings;

@@ -39,6 +39,23 @@ Eigen::Vector3d Landmark::HomogeneousInCamera(const SE3& T_w_c, double* w) const
   return R_c_w * (x[2] * (anchor_w - T_w_c.translation()) + RayFromAngles(x[0], x[1]));
 }
 
+Eigen::Vector3d Landmark::HomogeneousInCamera(const SE3& T_w_c, double* w, Eigen::Matrix3d* dh_dx) const {
+  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
+  if (kind == LandmarkKind::kXyz) {
+    *w = 1.0;
+    *dh_dx = R_c_w;
+    return R_c_w * (x - T_w_c.translation());
+  }
+  const double st = std::sin(x[0]), ct = std::cos(x[0]), sp = std::sin(x[1]), cp = std::cos(x[1]);
+  const Eigen::Vector3d m(cp * st, -sp, cp * ct);  // RayFromAngles
+  const Eigen::Vector3d a = anchor_w - T_w_c.translation();
+  dh_dx->col(0) = R_c_w * Eigen::Vector3d(cp * ct, 0, -cp * st);  // dm/dtheta
+  dh_dx->col(1) = R_c_w * Eigen::Vector3d(-sp * st, -cp, -sp * ct);  // dm/dphi
+  dh_dx->col(2) = R_c_w * a;
+  *w = x[2];
+  return R_c_w * (x[2] * a + m);
+}
+
 Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
                          const Eigen::Matrix3d& cov_p_c, bool with_covariance) {
   Landmark l;
@@ -111,12 +128,12 @@ double LinearityIndex(const Landmark& l, const Eigen::Vector3d& camera_centre_w)
   if (l.kind == LandmarkKind::kXyz) return 0.0;
   const double rho = l.x[2];
   if (!(rho > 0)) return std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d p = l.PointWorld();
+  const Eigen::Vector3d m = RayFromAngles(l.x[0], l.x[1]);
+  const Eigen::Vector3d p = l.anchor_w + m / rho;  // PointWorld
   const Eigen::Vector3d h = p - camera_centre_w;
   const double d1 = h.norm();
   if (!(d1 > 0)) return std::numeric_limits<double>::infinity();
   const double sigma_d = std::sqrt(l.P(2, 2)) / (rho * rho);
-  const Eigen::Vector3d m = RayFromAngles(l.x[0], l.x[1]);
   const double cos_alpha = m.dot(h) / d1;
   return 4.0 * sigma_d / d1 * std::abs(cos_alpha);
 }

@@ -104,6 +104,10 @@ bool InView(const SensorModel& sensor, const Eigen::Vector3d& z, double depth) {
 bool PredictedVisible(const SensorModel& sensor, const Landmark& l, const SE3& T_w_c) {
   double w = 1.0;
   const Eigen::Vector3d h = l.HomogeneousInCamera(T_w_c, &w);
+  return PredictedVisible(sensor, h, w);
+}
+
+bool PredictedVisible(const SensorModel& sensor, const Eigen::Vector3d& h, double w) {
   if (!(h.z() > 0)) return false;
   if (sensor.kind == SensorKind::kMono)
     return InView(sensor, sensor.ProjectPoint(h), w > 0 ? h.z() / w : 0.0);
@@ -115,23 +119,10 @@ bool PredictedVisible(const SensorModel& sensor, const Landmark& l, const SE3& T
 Prediction Predict(const SensorModel& sensor, const Landmark& l, const SE3& T_w_c,
                    bool want_pose_jacobian) {
   Prediction pred;
-  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
   double w = 1.0;
-  const Eigen::Vector3d h = l.HomogeneousInCamera(T_w_c, &w);
+  Eigen::Matrix3d dh_dx;  // dh / d(landmark state)
+  const Eigen::Vector3d h = l.HomogeneousInCamera(T_w_c, &w, &dh_dx);
   if (!(h.z() > 0)) return pred;
-  // dh / d(landmark state).
-  Eigen::Matrix3d dh_dx;
-  if (l.kind == LandmarkKind::kXyz) {
-    dh_dx = R_c_w;
-  } else {
-    const double theta = l.x[0], phi = l.x[1];
-    const Eigen::Vector3d dm_dtheta(std::cos(phi) * std::cos(theta), 0, -std::cos(phi) * std::sin(theta));
-    const Eigen::Vector3d dm_dphi(-std::sin(phi) * std::sin(theta), -std::cos(phi),
-                                  -std::sin(phi) * std::cos(theta));
-    dh_dx.col(0) = R_c_w * dm_dtheta;
-    dh_dx.col(1) = R_c_w * dm_dphi;
-    dh_dx.col(2) = R_c_w * (l.anchor_w - T_w_c.translation());
-  }
   // dh / dxi for T_w_c Exp(xi): h' = Exp(-phi)(h - w rho) to first order.
   Matrix36d dh_dxi;
   if (want_pose_jacobian) {

@@ -66,9 +66,32 @@ Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c,
   }
   l.first_frame = s.frame_index;
   l.last_observed_frame = s.frame_index;
-  l.num_observed = 1;
-  l.num_predicted = 1;
+  l.num_observed = kObserved;
+  l.num_predicted = kPredicted;
   return l;
+}
+
+Eigen::Vector3d FirstSightings::HomogeneousInCamera(const FirstSighting& s, const SE3& T_w_s, const SE3& T_w_c,
+                                                    double* w) const {
+  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
+  const Eigen::Vector3d anchor = T_w_s.translation() - T_w_c.translation();
+  switch (s.parameterisation) {
+    case FirstSighting::Parameterisation::kXyz:
+      *w = 1.0;
+      return R_c_w * (T_w_s * s.p_c - T_w_c.translation());
+    case FirstSighting::Parameterisation::kInverseDepthFromPoint: {
+      const Eigen::Vector3d q = T_w_s.rotation() * s.p_c;
+      const double n = q.norm();
+      *w = 1.0 / n;
+      return R_c_w * (*w * anchor + q / n);
+    }
+    case FirstSighting::Parameterisation::kInverseDepthFromPixel: {
+      const Eigen::Vector3d m = T_w_s.rotation() * Eigen::Vector3d((s.uv.x() - cx) / fx, (s.uv.y() - cy) / fy, 1.0);
+      *w = rho0;
+      return R_c_w * (rho0 * anchor + m.normalized());
+    }
+  }
+  throw std::logic_error("FirstSightings::HomogeneousInCamera: unknown parameterisation");
 }
 
 // ---------------------------------------------------------------------------

@@ -106,6 +106,11 @@ void LoopClosureProposal::Prepare(const ProposalContext& context) {
   pending_.clear();
 }
 
+std::shared_ptr<const ParticleDensity> LoopClosureProposal::PrepareParticle(const ParticleView& view) const {
+  if (static_cast<int>(anchors_.size()) >= options_.min_aligned) return nullptr;
+  return inner_->PrepareParticle(view);
+}
+
 PoseSample LoopClosureProposal::Sample(const ParticleView& view, CounterRng& rng) const {
   if (static_cast<int>(anchors_.size()) >= options_.min_aligned) {
     std::vector<Eigen::Vector3d> p_w, p_c, z;

@@ -87,6 +87,13 @@ double SE3GaussianMixture::LogDensity(const SE3& T) const {
   return max_term + std::log(sum);
 }
 
+const MixtureDensity* SharedMixture(const ParticleView& view) {
+  if (!view.density) return nullptr;
+  const auto* d = dynamic_cast<const MixtureDensity*>(view.density);
+  if (!d) throw std::logic_error("SharedMixture: the particle's density is not this proposal's");
+  return d;
+}
+
 // ---------------------------------------------------------------------------
 
 bool ConstantVelocityOptions::IsValid(std::string* error) const {
@@ -462,13 +469,24 @@ SE3GaussianMixture UpdatePoseWithLandmarks(const Particle& particle, const SE3Ga
   return q.empty() ? floored_prior() : q;
 }
 
+std::shared_ptr<const ParticleDensity> FastSlam2Proposal::PrepareParticle(const ParticleView& view) const {
+  auto d = std::make_shared<MixtureDensity>();
+  d->prior = OneComponent(prior_(*view.particle, context_));
+  d->q = UpdatePoseWithLandmarks(*view.particle, d->prior, context_, options_);
+  return d;
+}
+
 PoseSample FastSlam2Proposal::Sample(const ParticleView& view, CounterRng& rng) const {
-  const GaussianPosePrior p = prior_(*view.particle, context_);
-  const SE3GaussianMixture q = UpdatePoseWithLandmarks(*view.particle, OneComponent(p), context_, options_);
+  std::shared_ptr<const ParticleDensity> own;
+  const MixtureDensity* d = SharedMixture(view);
+  if (!d) {
+    own = PrepareParticle(view);
+    d = static_cast<const MixtureDensity*>(own.get());
+  }
   PoseSample s;
-  s.T_w_c = q.Sample(rng);
-  s.log_q = q.LogDensity(s.T_w_c);
-  s.log_prior = OneComponent(p).LogDensity(s.T_w_c);
+  s.T_w_c = d->q.Sample(rng);
+  s.log_q = d->q.LogDensity(s.T_w_c);
+  s.log_prior = d->prior.LogDensity(s.T_w_c);
   return s;
 }
 

@@ -374,9 +374,16 @@ SE3GaussianMixture RsMono5ptProposal::Density(const Particle& particle, ScaleEst
   return UpdatePoseWithLandmarks(particle, q, context_, options_.pose_update);
 }
 
+std::shared_ptr<const ParticleDensity> RsMono5ptProposal::PrepareParticle(const ParticleView& view) const {
+  auto d = std::make_shared<MixtureDensity>();
+  d->q = Density(*view.particle);
+  return d;
+}
+
 PoseSample RsMono5ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
   const Particle& particle = *view.particle;
-  PoseSample s = SampleFrom(Density(particle), rng);
+  const MixtureDensity* shared = SharedMixture(view);
+  PoseSample s = shared ? SampleFrom(shared->q, rng) : SampleFrom(Density(particle), rng);
   if (report_.degeneracy == ProposalDegeneracy::kStandstill ||
       report_.degeneracy == ProposalDegeneracy::kInitialising) {
     s.velocity = Vector6d::Zero();
@@ -487,8 +494,15 @@ SE3GaussianMixture RsStereo3ptProposal::Density(const Particle& particle) const 
   return UpdatePoseWithLandmarks(particle, q, context_, options_.pose_update);
 }
 
+std::shared_ptr<const ParticleDensity> RsStereo3ptProposal::PrepareParticle(const ParticleView& view) const {
+  auto d = std::make_shared<MixtureDensity>();
+  d->q = Density(*view.particle);
+  return d;
+}
+
 PoseSample RsStereo3ptProposal::Sample(const ParticleView& view, CounterRng& rng) const {
-  return SampleFrom(Density(*view.particle), rng);
+  const MixtureDensity* shared = SharedMixture(view);
+  return shared ? SampleFrom(shared->q, rng) : SampleFrom(Density(*view.particle), rng);
 }
 
 // ---------------------------------------------------------------------------

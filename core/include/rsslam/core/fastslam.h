@@ -184,8 +184,13 @@ class FastSlam {
   // Every particle that holds the first sighting of `id` gets its landmark in
   // its map, and the table drops it (loop closure).
   void MaterialiseFirstSighting(int64_t id);
+  // `density`: the proposal's PrepareParticle() for the particle's state, or nullptr.
   void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
-                      const FrameAssociation& association, bool first, ParticleResult* result);
+                      const FrameAssociation& association, bool first, const ParticleDensity* density,
+                      ParticleResult* result);
+  // Per particle, the first particle with the same state (resampled copies
+  // of one particle that no step has moved since): PrepareParticle's unit.
+  std::vector<int> FirstOfSameState() const;
 
   FastSlamOptions options_;
   SensorModel sensor_;

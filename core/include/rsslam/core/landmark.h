@@ -46,6 +46,9 @@ struct Landmark {
   // for inverse depth (Civera eq. 9, finite even at rho = 0) and p_c for XYZ;
   // *w is the homogeneous weight (rho, or 1), so p_c = h_c / w.
   Eigen::Vector3d HomogeneousInCamera(const SE3& T_w_c, double* w) const;
+  // The same and dh_c/dx, from one evaluation of the angles' sines and
+  // cosines (the measurement models' prediction).
+  Eigen::Vector3d HomogeneousInCamera(const SE3& T_w_c, double* w, Eigen::Matrix3d* dh_dx) const;
 };
 
 // Unit ray m(theta, phi) of Civera eq. 4 and its inverse.

@@ -71,6 +71,9 @@ Prediction Predict(const SensorModel& sensor, const Landmark& landmark, const SE
 // Predict(...).visible without the Jacobians (FastSLAM's count of landmarks
 // in view but not observed).
 bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c);
+// The same for a point given by its homogeneous coordinates in the camera,
+// h_c with weight w (Landmark::HomogeneousInCamera).
+bool PredictedVisible(const SensorModel& sensor, const Eigen::Vector3d& h_c, double w);
 
 // The inverse depth along an inverse-depth landmark's anchor ray at which it
 // passes closest to the ray of pixel z seen from T_w_c (midpoint

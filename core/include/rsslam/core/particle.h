@@ -88,6 +88,16 @@ struct FirstSightings {
   // the covariance, P is unset (landmark.h).
   Landmark MakeLandmark(const FirstSighting& sighting, const SE3& T_w_c,
                         bool with_covariance = true) const;
+  // The homogeneous point of that landmark in a camera at T_w_c
+  // (Landmark::HomogeneousInCamera) for the particle whose pose at the
+  // sighting's step was T_w_s, without making the landmark: its ray is
+  // rotated, not turned into angles and back (the visibility test of every
+  // held sighting in every particle, each frame). The same point as
+  // MakeLandmark's to rounding.
+  Eigen::Vector3d HomogeneousInCamera(const FirstSighting& sighting, const SE3& T_w_s, const SE3& T_w_c,
+                                      double* w) const;
+  // The observation counts MakeLandmark gives: seen and predicted once.
+  static constexpr int kObserved = 1, kPredicted = 1;
 };
 
 // A landmark whose track the frontend saw in the last active_window frames

@@ -3,15 +3,17 @@
 // edits the filter). Implementations live in proposals/ (issue 5) and in
 // tests/.
 //
-// Per frame, the filter calls Prepare() once (serially), then Sample() once
-// per particle, possibly from several threads at once: Sample() is const and
-// must not modify shared state. All randomness must come from the rng handed
+// Per frame, the filter calls Prepare() once (serially), then
+// PrepareParticle() once per distinct particle state and Sample() once per
+// particle, possibly from several threads at once: both are const and must
+// not modify shared state. All randomness must come from the rng handed
 // in (counter-based, one stream per particle and step), so results do not
 // depend on thread scheduling.
 #pragma once
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -46,9 +48,23 @@ inline int64_t LandmarkIdOf(const ProposalContext& context, size_t k) {
   return context.landmark_ids ? (*context.landmark_ids)[k] : context.frame->features[k].track_id;
 }
 
+// What a proposal computes from a particle's state alone before it draws
+// (RS-SLAM: the hypotheses composed with the particle's pose, each scaled by
+// its own map). Resampled copies of one particle share their state until the
+// next step moves them, and with RS-SLAM's sharp weights a hundred particles
+// are copies of five to seven after each resampling (steps.csv
+// distinct_poses): FastSlam asks for it once per distinct state.
+class ParticleDensity {
+ public:
+  virtual ~ParticleDensity() = default;
+};
+
 struct ParticleView {
   int index = 0;
   const Particle* particle = nullptr;  // the particle's state at the previous frame, non-owning
+  // In Sample(): what PrepareParticle() returned for this state, or nullptr
+  // (then Sample does that work itself). Non-owning.
+  const ParticleDensity* density = nullptr;
 };
 
 struct PoseSample {
@@ -83,6 +99,14 @@ class Proposal {
   virtual std::string name() const = 0;
   // Once per frame, before any Sample(): expensive shared work (RANSAC).
   virtual void Prepare(const ProposalContext& context) = 0;
+  // Optional, after Prepare: the state-only part of Sample() for this
+  // particle, handed to the Sample() of every particle with the same state
+  // (ParticleView::density). It must depend on the particle's state only,
+  // not on its index. nullptr (the default): Sample() does all the work.
+  virtual std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const {
+    (void)particle;
+    return nullptr;
+  }
   // One pose for one particle.
   virtual PoseSample Sample(const ParticleView& particle, CounterRng& rng) const = 0;
   virtual ProposalStats stats() const { return {}; }

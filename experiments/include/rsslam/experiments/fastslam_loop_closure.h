@@ -117,6 +117,9 @@ class LoopClosureProposal : public Proposal {
                       const FastSlamLoopClosureOptions& options);
   std::string name() const override { return inner_->name(); }
   void Prepare(const ProposalContext& context) override;
+  // The inner proposal's, unless this frame aligns to loop anchors (a RANSAC
+  // on each particle's own stream: nothing to share).
+  std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override { return inner_->stats(); }
   bool HoldsFrame() const override { return inner_->HoldsFrame(); }

@@ -80,6 +80,16 @@ class SE3GaussianMixture {
   double total_weight_ = 0;
 };
 
+// PrepareParticle's result for the proposals that draw from a mixture: the
+// mixture, and (fastslam2) the prior whose density the weight needs.
+struct MixtureDensity : ParticleDensity {
+  SE3GaussianMixture q;
+  SE3GaussianMixture prior;  // empty when the filter's own prior is used
+};
+// view.density as a MixtureDensity, or nullptr when the filter handed none.
+// std::logic_error when it is of another type.
+const MixtureDensity* SharedMixture(const ParticleView& view);
+
 // Constant-velocity prediction T_prev Exp(v dt) and its covariance.
 struct ConstantVelocityOptions {
   // MonoSLAM's hand-held values (Davison et al. 2007, sec. 3.2 / their code:
@@ -172,6 +182,7 @@ class FastSlam2Proposal : public Proposal {
   explicit FastSlam2Proposal(const FastSlam2Options& options, MotionPrior prior = {});
   std::string name() const override { return "fastslam2"; }
   void Prepare(const ProposalContext& context) override;
+  std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override { return stats_; }
   // The measurement-updated Gaussian of `particle`; *used, if given, the

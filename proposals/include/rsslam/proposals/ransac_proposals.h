@@ -132,6 +132,7 @@ class RsMono5ptProposal : public Proposal {
   explicit RsMono5ptProposal(const RansacProposalOptions& options);
   std::string name() const override;
   void Prepare(const ProposalContext& context) override;
+  std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override;
   const RansacProposalReport& report() const { return report_; }
@@ -168,6 +169,7 @@ class RsStereo3ptProposal : public Proposal {
   explicit RsStereo3ptProposal(const RansacProposalOptions& options);
   std::string name() const override;
   void Prepare(const ProposalContext& context) override;
+  std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override;
   const RansacProposalReport& report() const { return report_; }
