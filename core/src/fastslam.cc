@@ -61,8 +61,8 @@ bool FastSlamOptions::IsValid(std::string* error) const {
 
 class FastSlam::ThreadPool {
  public:
-  explicit ThreadPool(int num_threads) {
-    for (int t = 1; t < num_threads; ++t) workers_.emplace_back([this] { WorkerLoop(); });
+  explicit ThreadPool(int num_threads) : blocks_(std::max(num_threads, 1)) {
+    for (int t = 1; t < num_threads; ++t) workers_.emplace_back([this, t] { WorkerLoop(t); });
   }
   ~ThreadPool() {
     {
@@ -73,6 +73,12 @@ class FastSlam::ThreadPool {
     for (auto& w : workers_) w.join();
   }
 
+  // fn(i) for i in [0, count). Each thread works through its own contiguous
+  // block of indices, then helps with the others'. Resampled copies of one
+  // particle sit next to each other (Resample's ancestors ascend) and update
+  // the same shared tree nodes' counts: handed out one index at a time, the
+  // two threads took alternate copies and every count's cache line moved
+  // between the cores at each update.
   void ParallelFor(int count, const std::function<void(int)>& fn) {
     if (workers_.empty() || count <= 1) {
       for (int i = 0; i < count; ++i) fn(i);
@@ -81,14 +87,17 @@ class FastSlam::ThreadPool {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       fn_ = &fn;
-      count_ = count;
-      next_.store(0);
+      const int t = static_cast<int>(blocks_.size());
+      for (int b = 0; b < t; ++b) {
+        blocks_[b].next.store(static_cast<int>(int64_t{count} * b / t));
+        blocks_[b].end = static_cast<int>(int64_t{count} * (b + 1) / t);
+      }
       active_ = static_cast<int>(workers_.size());
       error_ = nullptr;
       ++generation_;
     }
     wake_.notify_all();
-    RunItems();
+    RunItems(0);
     std::unique_lock<std::mutex> lock(mutex_);
     done_.wait(lock, [this] { return active_ == 0; });
     fn_ = nullptr;
@@ -96,17 +105,22 @@ class FastSlam::ThreadPool {
   }
 
  private:
-  void RunItems() {
-    for (int i = next_.fetch_add(1); i < count_; i = next_.fetch_add(1)) {
-      try {
-        (*fn_)(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (!error_) error_ = std::current_exception();
+  // Its own block first, then the others' in turn.
+  void RunItems(int self) {
+    const size_t t = blocks_.size();
+    for (size_t k = 0; k < t; ++k) {
+      Block& b = blocks_[(static_cast<size_t>(self) + k) % t];
+      for (int i = b.next.fetch_add(1); i < b.end; i = b.next.fetch_add(1)) {
+        try {
+          (*fn_)(i);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          if (!error_) error_ = std::current_exception();
+        }
       }
     }
   }
-  void WorkerLoop() {
+  void WorkerLoop(int self) {
     uint64_t seen = 0;
     while (true) {
       {
@@ -115,7 +129,7 @@ class FastSlam::ThreadPool {
         if (stop_) return;
         seen = generation_;
       }
-      RunItems();
+      RunItems(self);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         --active_;
@@ -124,12 +138,16 @@ class FastSlam::ThreadPool {
     }
   }
 
+  // A thread's share of the indices; a cache line each.
+  struct alignas(64) Block {
+    std::atomic<int> next{0};
+    int end = 0;
+  };
+  std::vector<Block> blocks_;
   std::vector<std::thread> workers_;
   std::mutex mutex_;
   std::condition_variable wake_, done_;
   const std::function<void(int)>* fn_ = nullptr;
-  int count_ = 0;
-  std::atomic<int> next_{0};
   int active_ = 0;
   uint64_t generation_ = 0;
   bool stop_ = false;
