@@ -5,9 +5,11 @@
 // rendered street). FastSLAM on 2 threads; the frontend runs one frame ahead
 // of it (frame_source.h). Repetitions are interleaved and the median is
 // reported, since a shared machine's speed drifts over minutes. The CPU time
-// a frame (user + system, all threads, the whole run over its frames) moves
-// less with the machine's load than the wall time, so it is the number to
-// compare two builds by; 30 fps on 2 cores needs at most 66 ms of it.
+// a frame (user + system, all threads, over the frames: metrics.json
+// cpu_ms_per_frame, without the start-up such as the simulated world's
+// textures) moves less with the machine's load than the wall time, so it is
+// the number to compare two builds by; 30 fps on 2 cores needs at most 66 ms
+// of it.
 // Data: $RSSLAM_SHARED_DATA, else ../shared/data; the street's world file
 // from experiments/worlds/ (run from the repository root, like the README).
 #include <algorithm>
@@ -15,7 +17,6 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
-#include <sys/resource.h>
 #include <unistd.h>
 #include <vector>
 
@@ -35,14 +36,6 @@ struct Case {
   std::string config;  // YAML
   bool target = true;  // issue 10's 30 fps is asked of it (100 particles, the paper's proposal)
 };
-
-// User + system CPU time of this process so far, ms.
-double ProcessCpuMs() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  auto ms = [](const timeval& t) { return t.tv_sec * 1e3 + t.tv_usec * 1e-3; };
-  return ms(u.ru_utime) + ms(u.ru_stime);
-}
 
 double Metric(const Json& metrics, const std::string& path) {
   const Json* j = metrics.FindPath(path);
@@ -95,15 +88,13 @@ std::vector<std::string> Run(bool quick) {
       options.out_dir = (tmp / ("case" + std::to_string(c) + "_" + std::to_string(rep))).string();
       options.handle_signals = false;
       const ExperimentConfig config = ParseExperimentConfig(cases[c].config, cases[c].name);
-      const double cpu0 = ProcessCpuMs();
       const RunResult r = RunExperiment(config, options);
-      const double cpu_ms = ProcessCpuMs() - cpu0;
       if (r.status != RunStatus::kFinished)
         throw std::runtime_error("bench pipeline: " + cases[c].name + " did not finish");
       fps[c].push_back(Metric(r.metrics, "fps"));
       ms[c].push_back(Metric(r.metrics, "ms_per_frame.median"));
       frames[c] = r.frames;
-      cpu[c].push_back(r.frames > 0 ? cpu_ms / static_cast<double>(r.frames) : 0.0);
+      cpu[c].push_back(Metric(r.metrics, "cpu_ms_per_frame"));
     }
   }
   std::error_code ignored;

@@ -168,6 +168,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   size_t failed = 0, skipped = 0;
   bool initialised = false;
   const Stopwatch run_clock;
+  const double cpu_ms_start = ProcessCpuMs();
 
   for (size_t i = 0; i < info.frames; ++i) {
     if (RunOutputs::Interrupted()) break;
@@ -220,6 +221,7 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   progress.Done();
   const bool interrupted = RunOutputs::Interrupted();
   const double elapsed = run_clock.Seconds();
+  const double loop_cpu_ms = ProcessCpuMs() - cpu_ms_start;
 
   // Final trajectory and metrics from what was processed.
   if (initialised) estimator->Finish();
@@ -246,6 +248,10 @@ RunResult RunExperiment(const ExperimentConfig& config, const RunOptions& option
   metrics.Set("frames_skipped", static_cast<unsigned long>(skipped));
   metrics.Set("frames_failed", static_cast<unsigned long>(failed));
   metrics.Set("fps", elapsed > 0 ? static_cast<double>(frame_ms.size() + skipped) / elapsed : 0.0);
+  // Every thread's CPU over the frames (the source's start-up, such as a
+  // simulated world's textures, before them): what a frame costs the machine.
+  const size_t frames_read = frame_ms.size() + skipped;
+  metrics.Set("cpu_ms_per_frame", frames_read > 0 ? loop_cpu_ms / static_cast<double>(frames_read) : 0.0);
   Json ms = Json::Object();
   ms.Set("median", Percentile(frame_ms, 0.5));
   ms.Set("p90", Percentile(frame_ms, 0.9));

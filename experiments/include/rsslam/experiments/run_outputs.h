@@ -53,6 +53,8 @@ inline bool IsRunComplete(const std::string& dir) {
 double PeakRssMb();
 // The resident set now (MB), from /proc/self/statm; 0 where unreadable.
 double CurrentRssMb();
+// User + system CPU time of the process so far (all threads), ms.
+double ProcessCpuMs();
 // UTC time as ISO 8601, e.g. "2024-05-01T12:00:00.123Z".
 std::string UtcTimestamp();
 
