@@ -285,6 +285,7 @@ void FastSlam::MaterialiseFirstSighting(int64_t id) {
       if (e.id == id) {
         e.first_sighting = nullptr;
         e.landmark = p.map.Find(id);
+        e.landmark->HomogeneousWorld(&e.q_w, &e.w);
       }
     p.unobserved = std::move(list);
   }
@@ -625,7 +626,9 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       unobserved->push_back(before[b++]);
     } else if (const FirstSighting* s = association.unobserved_sightings[j]) {
       // Made last step, unobserved now: no particle has deleted it yet.
-      unobserved->push_back(UnobservedLandmark{id, nullptr, s, 0});
+      UnobservedLandmark e{id, nullptr, s, 0};
+      sightings.HomogeneousWorld(*s, pose_at_sighting(*s), &e.q_w, &e.w);
+      unobserved->push_back(e);
     } else {
       lookup_at.push_back(unobserved->size());
       lookup_ids.push_back(id);
@@ -635,24 +638,19 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   for (; b < before.size(); ++b) leave(b);
   std::vector<const Landmark*> found;
   map.FindSorted(lookup_ids, &found);
-  for (size_t j = 0; j < found.size(); ++j) (*unobserved)[lookup_at[j]].landmark = found[j];
+  for (size_t j = 0; j < found.size(); ++j) {
+    UnobservedLandmark& e = (*unobserved)[lookup_at[j]];
+    e.landmark = found[j];
+    if (e.landmark) e.landmark->HomogeneousWorld(&e.q_w, &e.w);
+  }
   int held_sightings = association.num_new_sightings;
   for (UnobservedLandmark& e : *unobserved) {
-    bool visible = false;
-    int observed = 0, predicted = 0;  // the landmark's counts
-    if (const FirstSighting* s = e.first_sighting) {
-      double w = 1.0;
-      const Eigen::Vector3d h = sightings.HomogeneousInCamera(*s, pose_at_sighting(*s), T_w_c, &w);
-      visible = PredictedVisible(sensor_, h, w);
-      observed = FirstSightings::kObserved;
-      predicted = FirstSightings::kPredicted;
-    } else if (const Landmark* l = e.landmark) {
-      visible = PredictedVisible(sensor_, *l, T_w_c);
-      observed = l->num_observed;
-      predicted = l->num_predicted;
-    }
-    if (visible) {
+    if (!e.first_sighting && !e.landmark) continue;  // none, or deleted
+    if (PredictedVisible(sensor_, HomogeneousInCamera(e.q_w, e.w, T_w_c), e.w)) {
       ++e.predicted_since_seen;
+      // The landmark's counts; a held sighting's are MakeLandmark's.
+      const int observed = e.landmark ? e.landmark->num_observed : FirstSightings::kObserved;
+      const int predicted = e.landmark ? e.landmark->num_predicted : FirstSightings::kPredicted;
       if (poorly_observed(observed, predicted + e.predicted_since_seen)) {
         if (e.first_sighting) ++result->deleted;  // in no map: nothing to erase
         else erase(e.id);

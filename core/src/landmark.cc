@@ -56,6 +56,16 @@ Eigen::Vector3d Landmark::HomogeneousInCamera(const SE3& T_w_c, double* w, Eigen
   return R_c_w * (x[2] * a + m);
 }
 
+void Landmark::HomogeneousWorld(Eigen::Vector3d* q, double* w) const {
+  if (kind == LandmarkKind::kXyz) {
+    *q = x;
+    *w = 1.0;
+    return;
+  }
+  *q = x[2] * anchor_w + RayFromAngles(x[0], x[1]);
+  *w = x[2];
+}
+
 Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
                          const Eigen::Matrix3d& cov_p_c, bool with_covariance) {
   Landmark l;

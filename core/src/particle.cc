@@ -71,27 +71,28 @@ Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c,
   return l;
 }
 
-Eigen::Vector3d FirstSightings::HomogeneousInCamera(const FirstSighting& s, const SE3& T_w_s, const SE3& T_w_c,
-                                                    double* w) const {
-  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
-  const Eigen::Vector3d anchor = T_w_s.translation() - T_w_c.translation();
+void FirstSightings::HomogeneousWorld(const FirstSighting& s, const SE3& T_w_s, Eigen::Vector3d* q,
+                                      double* w) const {
   switch (s.parameterisation) {
     case FirstSighting::Parameterisation::kXyz:
+      *q = T_w_s * s.p_c;  // MakeXyzLandmark's x
       *w = 1.0;
-      return R_c_w * (T_w_s * s.p_c - T_w_c.translation());
+      return;
     case FirstSighting::Parameterisation::kInverseDepthFromPoint: {
-      const Eigen::Vector3d q = T_w_s.rotation() * s.p_c;
-      const double n = q.norm();
+      const Eigen::Vector3d r = T_w_s.rotation() * s.p_c;
+      const double n = r.norm();
       *w = 1.0 / n;
-      return R_c_w * (*w * anchor + q / n);
+      *q = *w * T_w_s.translation() + r / n;
+      return;
     }
     case FirstSighting::Parameterisation::kInverseDepthFromPixel: {
       const Eigen::Vector3d m = T_w_s.rotation() * Eigen::Vector3d((s.uv.x() - cx) / fx, (s.uv.y() - cy) / fy, 1.0);
       *w = rho0;
-      return R_c_w * (rho0 * anchor + m.normalized());
+      *q = rho0 * T_w_s.translation() + m.normalized();
+      return;
     }
   }
-  throw std::logic_error("FirstSightings::HomogeneousInCamera: unknown parameterisation");
+  throw std::logic_error("FirstSightings::HomogeneousWorld: unknown parameterisation");
 }
 
 // ---------------------------------------------------------------------------

@@ -49,7 +49,19 @@ struct Landmark {
   // The same and dh_c/dx, from one evaluation of the angles' sines and
   // cosines (the measurement models' prediction).
   Eigen::Vector3d HomogeneousInCamera(const SE3& T_w_c, double* w, Eigen::Matrix3d* dh_dx) const;
+  // The point in homogeneous world coordinates (q, w): p_w = q / w, with
+  // q = rho anchor + m for inverse depth and (x, 1) for XYZ. Seen from any
+  // camera, h_c = HomogeneousInCamera(q, w, T_w_c): no angles to turn into
+  // a ray again (FastSLAM keeps it for each landmark it tests unobserved).
+  void HomogeneousWorld(Eigen::Vector3d* q, double* w) const;
 };
+
+// h_c = R_c_w (q - w t_w_c) of a point in homogeneous world coordinates;
+// for XYZ (w = 1) the same bits as Landmark::HomogeneousInCamera, for
+// inverse depth the same point to rounding.
+inline Eigen::Vector3d HomogeneousInCamera(const Eigen::Vector3d& q, double w, const SE3& T_w_c) {
+  return T_w_c.rotation().transpose() * (q - w * T_w_c.translation());
+}
 
 // Unit ray m(theta, phi) of Civera eq. 4 and its inverse.
 Eigen::Vector3d RayFromAngles(double theta, double phi);

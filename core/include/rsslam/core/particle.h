@@ -88,14 +88,12 @@ struct FirstSightings {
   // the covariance, P is unset (landmark.h).
   Landmark MakeLandmark(const FirstSighting& sighting, const SE3& T_w_c,
                         bool with_covariance = true) const;
-  // The homogeneous point of that landmark in a camera at T_w_c
-  // (Landmark::HomogeneousInCamera) for the particle whose pose at the
-  // sighting's step was T_w_s, without making the landmark: its ray is
-  // rotated, not turned into angles and back (the visibility test of every
-  // held sighting in every particle, each frame). The same point as
-  // MakeLandmark's to rounding.
-  Eigen::Vector3d HomogeneousInCamera(const FirstSighting& sighting, const SE3& T_w_s, const SE3& T_w_c,
-                                      double* w) const;
+  // The homogeneous world point (Landmark::HomogeneousWorld) of that
+  // landmark for the particle whose pose at the sighting's step was T_w_s,
+  // without making it: its ray is rotated, not turned into angles (the
+  // visibility test of every held sighting in every particle). The same
+  // point as MakeLandmark's to rounding (XYZ: the same bits).
+  void HomogeneousWorld(const FirstSighting& sighting, const SE3& T_w_s, Eigen::Vector3d* q, double* w) const;
   // The observation counts MakeLandmark gives: seen and predicted once.
   static constexpr int kObserved = 1, kPredicted = 1;
 };
@@ -117,6 +115,12 @@ struct UnobservedLandmark {
   // deleted.
   const FirstSighting* first_sighting = nullptr;
   int32_t predicted_since_seen = 0;
+  // Of the landmark or the first sighting, whichever is set: its point in
+  // homogeneous world coordinates (Landmark::HomogeneousWorld), which does
+  // not change while it is unobserved. The visibility test each frame reads
+  // it here instead of turning the landmark's angles into a ray again.
+  Eigen::Vector3d q_w = Eigen::Vector3d::Zero();
+  double w = 0;
 };
 
 // The entry for `id` in a list sorted by id, or nullptr.
