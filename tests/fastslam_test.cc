@@ -844,13 +844,23 @@ TEST(FastSlam, ProposalWorkRunsOncePerDistinctParticleState) {
   FastSlam slam(options, sc.sensor, proposal);
   slam.Initialize(sc.truth[0].T_w_c);
   int total_distinct = 0;
+  bool reassociated = false;
   for (int i = 0; i < 6; ++i) {
+    if (i == 4) {
+      // Loop closure's re-association edits every map on its own: copies
+      // keep their path and pose but not their map root.
+      const std::vector<int64_t> ids = slam.BestMap().Keys();
+      ASSERT_FALSE(ids.empty());
+      slam.Reassociate(ids.front(), ids.back());
+      reassociated = true;
+    }
     // Distinct states before the step: by pose bits, which copies share and
-    // a noisy step makes unique.
+    // a noisy step makes unique, and map roots.
     std::vector<const Particle*> distinct;
     for (const Particle& p : slam.particles())
-      if (std::none_of(distinct.begin(), distinct.end(),
-                       [&](const Particle* q) { return SameBits(q->T_w_c, p.T_w_c); }))
+      if (std::none_of(distinct.begin(), distinct.end(), [&](const Particle* q) {
+            return SameBits(q->T_w_c, p.T_w_c) && q->map.root() == p.map.root();
+          }))
         distinct.push_back(&p);
     const int before = proposal->prepared;
     const StepSummary s = slam.Step(sc.sim->Frame(i), sc.truth[i].T_w_c);
@@ -859,6 +869,7 @@ TEST(FastSlam, ProposalWorkRunsOncePerDistinctParticleState) {
     EXPECT_EQ(proposal->prepared - before, static_cast<int>(distinct.size())) << i;
     total_distinct += static_cast<int>(distinct.size());
   }
+  EXPECT_TRUE(reassociated);
   EXPECT_EQ(proposal->without_density, 0);
   EXPECT_EQ(proposal->wrong_density, 0);
   // Steps 2-5 start from resampled copies: fewer states than particles.

@@ -2,12 +2,14 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <limits>
 #include <random>
 
 #include "rsslam/core/landmark.h"
 #include "rsslam/core/measurement_models.h"
+#include "rsslam/core/particle.h"
 #include "rsslam/core/rng.h"
 #include "rsslam/core/small_cholesky.h"
 
@@ -279,6 +281,62 @@ TEST(InverseDepthFromPoint, IsTheSamePointAndConvertsBackToTheSameCovariance) {
   ASSERT_TRUE(ConvertToXyz(&l));
   EXPECT_LT((l.x - T * p_c).norm(), 1e-9);
   EXPECT_LT((T.rotation().transpose() * l.P * T.rotation() - cov).norm(), 1e-9 * cov.norm());
+}
+
+// The homogeneous world point (q, w) seen from a camera is the point the
+// landmark gives: the same bits for XYZ, the same to rounding for inverse
+// depth; and a first sighting's point without making the landmark is the
+// made landmark's. FastSLAM's visibility test of unobserved landmarks reads it.
+TEST(HomogeneousWorld, IsTheLandmarksPointFromAnyCamera) {
+  CounterRng rng(21, 0, 0, RngStream::kTest);
+  auto pose = [&] {
+    Vector6d xi;
+    for (int k = 0; k < 6; ++k) xi[k] = (k < 3 ? 5.0 : 1.0) * (2 * rng.Uniform() - 1);
+    return SE3::Exp(xi);
+  };
+  FirstSightings table;
+  table.fx = 450;
+  table.fy = 440;
+  table.cx = 320;
+  table.cy = 240;
+  table.rho0 = 0.1;
+  table.sigma_rho = 0.5;
+  Eigen::Matrix3d cov = 0.01 * Eigen::Matrix3d::Identity();
+  for (int trial = 0; trial < 2000; ++trial) {
+    const SE3 T_w_s = pose(), T_w_c = pose();
+    const Eigen::Vector3d p_c(4 * rng.Uniform() - 2, 4 * rng.Uniform() - 2, 1 + 20 * rng.Uniform());
+    FirstSighting s;
+    s.p_c = p_c;
+    s.cov_p_c = cov;
+    s.uv = Eigen::Vector2d(640 * rng.Uniform(), 480 * rng.Uniform());
+    s.pixel_sigma = 1;
+    for (auto kind : {FirstSighting::Parameterisation::kXyz, FirstSighting::Parameterisation::kInverseDepthFromPoint,
+                      FirstSighting::Parameterisation::kInverseDepthFromPixel}) {
+      s.parameterisation = kind;
+      const Landmark l = table.MakeLandmark(s, T_w_s);
+      double w_l = 0;
+      const Eigen::Vector3d h_l = l.HomogeneousInCamera(T_w_c, &w_l);
+      Eigen::Vector3d q;
+      double w = 0;
+      l.HomogeneousWorld(&q, &w);
+      const Eigen::Vector3d h = HomogeneousInCamera(q, w, T_w_c);
+      Eigen::Vector3d q_s;
+      double w_s = 0;
+      table.HomogeneousWorld(s, T_w_s, &q_s, &w_s);
+      const Eigen::Vector3d h_s = HomogeneousInCamera(q_s, w_s, T_w_c);
+      if (kind == FirstSighting::Parameterisation::kXyz) {
+        ASSERT_EQ(w, 1.0);
+        ASSERT_EQ(w_s, 1.0);
+        ASSERT_EQ(std::memcmp(h.data(), h_l.data(), sizeof(double) * 3), 0) << trial;
+        ASSERT_EQ(std::memcmp(h_s.data(), h_l.data(), sizeof(double) * 3), 0) << trial;
+      } else {
+        ASSERT_NEAR(w, w_l, 1e-15 * std::abs(w_l)) << trial;
+        ASSERT_NEAR(w_s, w_l, 1e-12 * std::abs(w_l)) << trial;
+        ASSERT_LT((h - h_l).norm(), 1e-12 * (1 + h_l.norm())) << trial;
+        ASSERT_LT((h_s - h_l).norm(), 1e-12 * (1 + h_l.norm())) << trial;
+      }
+    }
+  }
 }
 
 // Why far stereo points start in inverse depth: at 4 px of disparity the

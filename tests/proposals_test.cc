@@ -178,6 +178,10 @@ void CheckSamplesAndDensity(ProposalType type, bool map_update) {
     const PoseSample sa = proposal->Sample(view, a), sb = proposal->Sample(shared, b);
     EXPECT_TRUE(SameBits(sa.T_w_c, sb.T_w_c)) << ToString(type);
     EXPECT_EQ(std::memcmp(&sa.log_q, &sb.log_q, sizeof(double)), 0) << ToString(type);
+    ASSERT_EQ(sa.velocity.has_value(), sb.velocity.has_value());
+    if (sa.velocity) {
+      EXPECT_EQ(std::memcmp(sa.velocity->data(), sb.velocity->data(), 6 * sizeof(double)), 0);
+    }
     ASSERT_EQ(sa.log_prior.has_value(), sb.log_prior.has_value());
     if (sa.log_prior) {
       EXPECT_EQ(std::memcmp(&*sa.log_prior, &*sb.log_prior, sizeof(double)), 0);

@@ -107,13 +107,15 @@ TEST_F(RunnerTest, FeatureLevelStereoRunWritesEveryOutput) {
   EXPECT_EQ(metrics.Find("frames")->AsInteger(), 40);
   EXPECT_NE(metrics.FindPath("ms_per_frame.median"), nullptr);
   EXPECT_GT(metrics.Find("peak_rss_mb")->AsNumber(), 1.0);
-  // CPU a frame over the frames: some, and at most what the machine's
-  // cores give in a frame's wall time (1 / fps).
+  // CPU a frame over the frames, in ms: at most what the machine's cores
+  // give in a frame's wall time (1 / fps), and at least a good part of one
+  // core's (the estimator's thread computes most of the time).
   ASSERT_NE(metrics.Find("cpu_ms_per_frame"), nullptr);
   const double cpu = metrics.Find("cpu_ms_per_frame")->AsNumber();
   const double cores = std::max(1u, std::thread::hardware_concurrency());
-  EXPECT_GT(cpu, 0.0);
-  EXPECT_LT(cpu, 1.1 * cores * 1000.0 / metrics.Find("fps")->AsNumber());
+  const double wall_ms = 1000.0 / metrics.Find("fps")->AsNumber();
+  EXPECT_GT(cpu, 0.2 * wall_ms);
+  EXPECT_LT(cpu, 1.1 * cores * wall_ms);
 
   // The effective config reads back to the same config.
   const ExperimentConfig written = LoadExperimentConfig((out / "config.yaml").string());

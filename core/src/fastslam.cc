@@ -74,11 +74,12 @@ class FastSlam::ThreadPool {
   }
 
   // fn(i) for i in [0, count). Each thread works through its own contiguous
-  // block of indices, then helps with the others'. Resampled copies of one
-  // particle sit next to each other (Resample's ancestors ascend) and update
-  // the same shared tree nodes' counts: handed out one index at a time, the
-  // two threads took alternate copies and every count's cache line moved
-  // between the cores at each update.
+  // block of indices from the front, then helps with the others' from their
+  // back. Resampled copies of one particle sit next to each other
+  // (Resample's ancestors ascend) and update the same shared tree nodes'
+  // counts: handed out one index at a time, the two threads took alternate
+  // copies and every count's cache line moved between the cores at each
+  // update.
   void ParallelFor(int count, const std::function<void(int)>& fn) {
     if (workers_.empty() || count <= 1) {
       for (int i = 0; i < count; ++i) fn(i);
@@ -87,11 +88,9 @@ class FastSlam::ThreadPool {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       fn_ = &fn;
-      const int t = static_cast<int>(blocks_.size());
-      for (int b = 0; b < t; ++b) {
-        blocks_[b].next.store(static_cast<int>(int64_t{count} * b / t));
-        blocks_[b].end = static_cast<int>(int64_t{count} * (b + 1) / t);
-      }
+      const int64_t t = static_cast<int64_t>(blocks_.size());
+      for (int64_t b = 0; b < t; ++b)
+        blocks_[b].Reset(static_cast<uint32_t>(count * b / t), static_cast<uint32_t>(count * (b + 1) / t));
       active_ = static_cast<int>(workers_.size());
       error_ = nullptr;
       ++generation_;
@@ -110,7 +109,7 @@ class FastSlam::ThreadPool {
     const size_t t = blocks_.size();
     for (size_t k = 0; k < t; ++k) {
       Block& b = blocks_[(static_cast<size_t>(self) + k) % t];
-      for (int i = b.next.fetch_add(1); i < b.end; i = b.next.fetch_add(1)) {
+      for (int i; (i = b.Take(/*front=*/k == 0)) >= 0;) {
         try {
           (*fn_)(i);
         } catch (...) {
@@ -138,10 +137,22 @@ class FastSlam::ThreadPool {
     }
   }
 
-  // A thread's share of the indices; a cache line each.
+  // A thread's share of the indices, [begin, end) in one word so that the
+  // owner (from the front) and a helper (from the back) take each index
+  // once; a cache line each.
   struct alignas(64) Block {
-    std::atomic<int> next{0};
-    int end = 0;
+    std::atomic<uint64_t> range{0};
+    void Reset(uint32_t begin, uint32_t end) { range.store(uint64_t{end} << 32 | begin); }
+    // The next index from that end, or -1 when the block is done.
+    int Take(bool front) {
+      uint64_t r = range.load();
+      while (true) {
+        const uint32_t begin = static_cast<uint32_t>(r), end = static_cast<uint32_t>(r >> 32);
+        if (begin >= end) return -1;
+        const uint64_t next = front ? (uint64_t{end} << 32 | (begin + 1)) : (uint64_t{end - 1} << 32 | begin);
+        if (range.compare_exchange_weak(r, next)) return static_cast<int>(front ? begin : end - 1);
+      }
+    }
   };
   std::vector<Block> blocks_;
   std::vector<std::thread> workers_;

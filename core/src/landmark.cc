@@ -66,12 +66,10 @@ void Landmark::HomogeneousWorld(Eigen::Vector3d* q, double* w) const {
   *w = x[2];
 }
 
-Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
-                         const Eigen::Matrix3d& cov_p_c, bool with_covariance) {
+Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c, const Eigen::Matrix3d& cov_p_c) {
   Landmark l;
   l.kind = LandmarkKind::kXyz;
   l.x = T_w_c * p_c;
-  if (!with_covariance) return l;
   const Eigen::Matrix3d& R = T_w_c.rotation();
   l.P = R * cov_p_c * R.transpose();
   l.P = 0.5 * (l.P + l.P.transpose()).eval();
@@ -80,7 +78,7 @@ Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
 
 Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, double fx,
                                   double fy, double cx, double cy, double pixel_sigma,
-                                  double rho0, double sigma_rho, bool with_covariance) {
+                                  double rho0, double sigma_rho) {
   Landmark l;
   l.kind = LandmarkKind::kInverseDepth;
   l.anchor_w = T_w_c.translation();
@@ -88,7 +86,6 @@ Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, d
   const Eigen::Vector3d m = T_w_c.rotation() * m_c;
   const Eigen::Vector2d angles = AnglesFromRay(m);
   l.x << angles[0], angles[1], rho0;
-  if (!with_covariance) return l;
   // d(theta, phi)/d(m_w) from theta = atan2(mx, mz), phi = atan2(-my, |(mx, mz)|).
   const double r2 = m.x() * m.x() + m.z() * m.z(), r = std::sqrt(r2), n2 = m.squaredNorm();
   Eigen::Matrix<double, 2, 3> J_ang;
@@ -106,7 +103,7 @@ Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, d
 }
 
 Landmark MakeInverseDepthLandmarkFromPoint(const SE3& T_w_c, const Eigen::Vector3d& p_c,
-                                           const Eigen::Matrix3d& cov_p_c, bool with_covariance) {
+                                           const Eigen::Matrix3d& cov_p_c) {
   Landmark l;
   l.kind = LandmarkKind::kInverseDepth;
   l.anchor_w = T_w_c.translation();
@@ -114,7 +111,6 @@ Landmark MakeInverseDepthLandmarkFromPoint(const SE3& T_w_c, const Eigen::Vector
   const Eigen::Vector2d angles = AnglesFromRay(q);
   const double n2 = q.squaredNorm(), n = std::sqrt(n2);
   l.x << angles[0], angles[1], 1.0 / n;
-  if (!with_covariance) return l;
   // d(theta, phi, rho)/dq, theta = atan2(qx, qz), phi = atan2(-qy, |(qx, qz)|), rho = 1/|q|.
   const double r2 = q.x() * q.x() + q.z() * q.z(), r = std::sqrt(r2);
   Eigen::Matrix3d J_q;

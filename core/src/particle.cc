@@ -49,19 +49,17 @@ const FirstSighting* FirstSightings::Find(int64_t id) const {
   return it != sorted.end() && (*it)->id == id ? it->get() : nullptr;
 }
 
-Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c,
-                                      bool with_covariance) const {
+Landmark FirstSightings::MakeLandmark(const FirstSighting& s, const SE3& T_w_c) const {
   Landmark l;
   switch (s.parameterisation) {
     case FirstSighting::Parameterisation::kXyz:
-      l = MakeXyzLandmark(T_w_c, s.p_c, s.cov_p_c, with_covariance);
+      l = MakeXyzLandmark(T_w_c, s.p_c, s.cov_p_c);
       break;
     case FirstSighting::Parameterisation::kInverseDepthFromPoint:
-      l = MakeInverseDepthLandmarkFromPoint(T_w_c, s.p_c, s.cov_p_c, with_covariance);
+      l = MakeInverseDepthLandmarkFromPoint(T_w_c, s.p_c, s.cov_p_c);
       break;
     case FirstSighting::Parameterisation::kInverseDepthFromPixel:
-      l = MakeInverseDepthLandmark(T_w_c, s.uv, fx, fy, cx, cy, s.pixel_sigma, rho0, sigma_rho,
-                                   with_covariance);
+      l = MakeInverseDepthLandmark(T_w_c, s.uv, fx, fy, cx, cy, s.pixel_sigma, rho0, sigma_rho);
       break;
   }
   l.first_frame = s.frame_index;

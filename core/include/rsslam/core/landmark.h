@@ -60,7 +60,10 @@ struct Landmark {
 // for XYZ (w = 1) the same bits as Landmark::HomogeneousInCamera, for
 // inverse depth the same point to rounding.
 inline Eigen::Vector3d HomogeneousInCamera(const Eigen::Vector3d& q, double w, const SE3& T_w_c) {
-  return T_w_c.rotation().transpose() * (q - w * T_w_c.translation());
+  // R_c_w evaluated first, as in the member: a product with the unevaluated
+  // transpose rounds differently.
+  const Eigen::Matrix3d R_c_w = T_w_c.rotation().transpose();
+  return R_c_w * (q - w * T_w_c.translation());
 }
 
 // Unit ray m(theta, phi) of Civera eq. 4 and its inverse.
@@ -70,11 +73,7 @@ Eigen::Vector2d AnglesFromRay(const Eigen::Vector3d& m_w);
 // A landmark from a 3D point measured in the camera (stereo triangulation or
 // RGB-D back-projection): p_w = T_w_c p_c, P = R cov_p_c R^T (the particle's
 // pose is exact given the particle).
-// In the three Make functions, with_covariance false leaves P at its
-// default: the rest is the same bits, at a fraction of the cost (a
-// visibility test needs only the point).
-Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
-                         const Eigen::Matrix3d& cov_p_c, bool with_covariance = true);
+Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c, const Eigen::Matrix3d& cov_p_c);
 
 // A monocular landmark from the undistorted pixel uv seen at T_w_c: the ray
 // angles with the covariance of the pixel noise propagated through the
@@ -82,7 +81,7 @@ Landmark MakeXyzLandmark(const SE3& T_w_c, const Eigen::Vector3d& p_c,
 // 95% region reaches infinity (Civera sec. III-C: rho0 = 0.1, sigma 0.5).
 Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, double fx,
                                   double fy, double cx, double cy, double pixel_sigma,
-                                  double rho0, double sigma_rho, bool with_covariance = true);
+                                  double rho0, double sigma_rho);
 
 // An anchored inverse-depth landmark from a 3D point measured in the camera
 // (stereo, RGB-D) with its covariance, P = J cov J^T, J = d(theta, phi,
@@ -92,8 +91,7 @@ Landmark MakeInverseDepthLandmark(const SE3& T_w_c, const Eigen::Vector2d& uv, d
 // with Stereo-in-Hand", IEEE T-RO 2008, sec. III: near points XYZ, far points
 // inverse depth). p_c.norm() must be positive.
 Landmark MakeInverseDepthLandmarkFromPoint(const SE3& T_w_c, const Eigen::Vector3d& p_c,
-                                           const Eigen::Matrix3d& cov_p_c,
-                                           bool with_covariance = true);
+                                           const Eigen::Matrix3d& cov_p_c);
 // The linearity index a landmark made at its first view would have: alpha =
 // 0, d_1 = |p_c|, sigma_d the std of cov_p_c along the ray. Chooses between
 // MakeXyzLandmark (below the threshold) and MakeInverseDepthLandmarkFromPoint.

@@ -68,11 +68,11 @@ struct Prediction {
 // want_pose_jacobian (the FastSLAM 1.0 update does not need it).
 Prediction Predict(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c,
                    bool want_pose_jacobian = false);
-// Predict(...).visible without the Jacobians (FastSLAM's count of landmarks
-// in view but not observed).
+// Predict(...).visible without the Jacobians.
 bool PredictedVisible(const SensorModel& sensor, const Landmark& landmark, const SE3& T_w_c);
 // The same for a point given by its homogeneous coordinates in the camera,
-// h_c with weight w (Landmark::HomogeneousInCamera).
+// h_c with weight w (Landmark::HomogeneousInCamera): FastSLAM's count of
+// landmarks in view but not observed (UnobservedLandmark::q_w).
 bool PredictedVisible(const SensorModel& sensor, const Eigen::Vector3d& h_c, double w);
 
 // The inverse depth along an inverse-depth landmark's anchor ray at which it

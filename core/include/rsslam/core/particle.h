@@ -84,10 +84,8 @@ struct FirstSightings {
 
   const FirstSighting* Find(int64_t id) const;
   // The landmark a particle whose pose at the sighting's step was T_w_c makes:
-  // observed and predicted once, first and last seen at its frame. Without
-  // the covariance, P is unset (landmark.h).
-  Landmark MakeLandmark(const FirstSighting& sighting, const SE3& T_w_c,
-                        bool with_covariance = true) const;
+  // observed and predicted once, first and last seen at its frame.
+  Landmark MakeLandmark(const FirstSighting& sighting, const SE3& T_w_c) const;
   // The homogeneous world point (Landmark::HomogeneousWorld) of that
   // landmark for the particle whose pose at the sighting's step was T_w_s,
   // without making it: its ray is rotated, not turned into angles (the

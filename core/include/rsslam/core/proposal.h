@@ -102,7 +102,9 @@ class Proposal {
   // Optional, after Prepare: the state-only part of Sample() for this
   // particle, handed to the Sample() of every particle with the same state
   // (ParticleView::density). It must depend on the particle's state only,
-  // not on its index. nullptr (the default): Sample() does all the work.
+  // not on its index, and hold values, not pointers into the particle (the
+  // filter updates that particle while its copies sample). nullptr (the
+  // default): Sample() does all the work.
   virtual std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const {
     (void)particle;
     return nullptr;

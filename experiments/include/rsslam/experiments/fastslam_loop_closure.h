@@ -118,7 +118,8 @@ class LoopClosureProposal : public Proposal {
   std::string name() const override { return inner_->name(); }
   void Prepare(const ProposalContext& context) override;
   // The inner proposal's, unless this frame aligns to loop anchors (a RANSAC
-  // on each particle's own stream: nothing to share).
+  // on each particle's own stream); a particle whose alignment then fails
+  // falls back to the inner Sample, which does its own work.
   std::shared_ptr<const ParticleDensity> PrepareParticle(const ParticleView& particle) const override;
   PoseSample Sample(const ParticleView& particle, CounterRng& rng) const override;
   ProposalStats stats() const override { return inner_->stats(); }
