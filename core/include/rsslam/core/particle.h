@@ -110,7 +110,9 @@ struct UnobservedLandmark {
   const Landmark* landmark = nullptr;
   // Instead of a map value: the first sighting this particle still holds
   // (Particle::first_sightings); nullptr when it is in the map, absent or
-  // deleted.
+  // deleted. An entry with neither pointer stays in the list: it records
+  // that this particle deleted a sighting the table still holds for the
+  // others (dropping such entries brought the sightings back, session 25).
   const FirstSighting* first_sighting = nullptr;
   int32_t predicted_since_seen = 0;
   // Of the landmark or the first sighting, whichever is set: its point in
