@@ -292,6 +292,9 @@ struct FirstSightingCase {
   bool fastslam2 = false;        // a proposal that reads the particles' landmarks
   int active_window = 10;
   bool ids_in_first_seen_order = true;  // else the simulator's point ids (not monotonic)
+  bool defer_map_writes = true;
+  double ess_threshold = 0.9;
+  double proposal_noise = 1;  // times the odometry proposal's 1 cm and 0.003 rad
 };
 
 struct FirstSightingRun {
@@ -299,6 +302,38 @@ struct FirstSightingRun {
   std::vector<LandmarkMap> maps;  // per particle, the unused prior landmark removed
   int first_sightings_held = 0;   // by the best particle at the end
 };
+
+// Every step's estimates and counts and every particle's map, bit for bit.
+void ExpectSameBits(const FirstSightingRun& a, const FirstSightingRun& b) {
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (size_t k = 0; k < a.steps.size(); ++k) {
+    const StepSummary &x = a.steps[k], &y = b.steps[k];
+    EXPECT_TRUE(SameBits(x.T_w_c_mean, y.T_w_c_mean)) << "step " << k;
+    EXPECT_TRUE(SameBits(x.T_w_c_best, y.T_w_c_best)) << "step " << k;
+    EXPECT_TRUE(SameBits(x.ess, y.ess)) << "step " << k;
+    EXPECT_EQ(x.resampled, y.resampled) << "step " << k;
+    EXPECT_EQ(x.best_particle, y.best_particle) << "step " << k;
+    EXPECT_EQ(x.landmarks, y.landmarks) << "step " << k;
+    EXPECT_EQ(x.mean_landmarks, y.mean_landmarks) << "step " << k;
+    EXPECT_EQ(x.new_landmarks, y.new_landmarks) << "step " << k;
+    EXPECT_EQ(x.deleted_landmarks, y.deleted_landmarks) << "step " << k;
+    EXPECT_EQ(x.associated, y.associated) << "step " << k;
+    EXPECT_EQ(x.gated, y.gated) << "step " << k;
+  }
+  ASSERT_EQ(a.maps.size(), b.maps.size());
+  for (size_t i = 0; i < a.maps.size(); ++i) {
+    ASSERT_EQ(a.maps[i].Keys(), b.maps[i].Keys()) << "particle " << i;
+    a.maps[i].ForEach([&](int64_t id, const Landmark& l) {
+      const Landmark& o = *b.maps[i].Find(id);
+      EXPECT_EQ(std::memcmp(l.x.data(), o.x.data(), 3 * sizeof(double)), 0);
+      EXPECT_EQ(std::memcmp(l.P.data(), o.P.data(), 9 * sizeof(double)), 0);
+      EXPECT_EQ(l.num_observed, o.num_observed);
+      EXPECT_EQ(l.num_predicted, o.num_predicted);
+      EXPECT_EQ(l.first_frame, o.first_frame);
+      EXPECT_EQ(l.last_observed_frame, o.last_observed_frame);
+    });
+  }
+}
 
 FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   // Fresh-track outliers: tracks seen once, most of them deleted while
@@ -308,7 +343,8 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   options.num_particles = 20;
   options.num_threads = 2;
   options.seed = 4;
-  options.resampling.ess_threshold = 0.9;
+  options.resampling.ess_threshold = c.ess_threshold;
+  options.defer_map_writes = c.defer_map_writes;
   options.active_window = c.active_window;
   options.far_points_inverse_depth = c.kind == SensorKind::kStereo;
   options.linearity_threshold = 0.4;  // both XYZ and inverse-depth stereo points
@@ -317,7 +353,8 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
     proposal = std::make_shared<FastSlam2Proposal>(
         FastSlam2Options(), rsslam::testing::NoisyOdometryPrior(sc.truth, 0.01, 0.002));
   } else {
-    proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01, 0.003);
+    proposal = std::make_shared<NoisyOdometryProposal>(sc.truth, 0.01 * c.proposal_noise,
+                                                       0.003 * c.proposal_noise);
   }
   FastSlam slam(options, sc.sensor, proposal);
   const int64_t unused_id = eager ? std::numeric_limits<int64_t>::max() : -1;
@@ -378,38 +415,64 @@ TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
       EXPECT_GT(lazy.first_sightings_held, 0);
     }
     EXPECT_EQ(eager.first_sightings_held, 0);
+    ExpectSameBits(lazy, eager);
     int deleted = 0, resampled = 0;
-    ASSERT_EQ(lazy.steps.size(), eager.steps.size());
-    for (size_t k = 0; k < lazy.steps.size(); ++k) {
-      const StepSummary &a = lazy.steps[k], &b = eager.steps[k];
-      EXPECT_TRUE(SameBits(a.T_w_c_mean, b.T_w_c_mean)) << "step " << k;
-      EXPECT_TRUE(SameBits(a.ess, b.ess)) << "step " << k;
-      EXPECT_EQ(a.landmarks, b.landmarks) << "step " << k;
-      EXPECT_EQ(a.mean_landmarks, b.mean_landmarks) << "step " << k;
-      EXPECT_EQ(a.new_landmarks, b.new_landmarks) << "step " << k;
-      EXPECT_EQ(a.deleted_landmarks, b.deleted_landmarks) << "step " << k;
-      EXPECT_EQ(a.associated, b.associated) << "step " << k;
-      EXPECT_EQ(a.gated, b.gated) << "step " << k;
-      deleted += a.deleted_landmarks;
-      resampled += a.resampled;
+    for (const StepSummary& s : lazy.steps) {
+      deleted += s.deleted_landmarks;
+      resampled += s.resampled;
     }
     // Deletion needs deletion_min_predicted unobserved frames in the window.
     if (c.active_window >= FastSlamOptions().deletion_min_predicted) {
       EXPECT_GT(deleted, 0);
     }
     EXPECT_GT(resampled, 0);
-    ASSERT_EQ(lazy.maps.size(), eager.maps.size());
-    for (size_t i = 0; i < lazy.maps.size(); ++i) {
-      ASSERT_EQ(lazy.maps[i].Keys(), eager.maps[i].Keys()) << "particle " << i;
-      lazy.maps[i].ForEach([&](int64_t id, const Landmark& l) {
-        const Landmark& o = *eager.maps[i].Find(id);
-        EXPECT_EQ(std::memcmp(l.x.data(), o.x.data(), 3 * sizeof(double)), 0);
-        EXPECT_EQ(std::memcmp(l.P.data(), o.P.data(), 9 * sizeof(double)), 0);
-        EXPECT_EQ(l.num_observed, o.num_observed);
-        EXPECT_EQ(l.num_predicted, o.num_predicted);
-        EXPECT_EQ(l.first_frame, o.first_frame);
-        EXPECT_EQ(l.last_observed_frame, o.last_observed_frame);
-      });
+  }
+}
+
+// Writing the maps after resampling, only for the particles it keeps
+// (FastSlamOptions::defer_map_writes), gives the bits of writing every
+// particle's map as it is weighed: the steps' estimates and counts (the mean
+// landmark count over all particles, counted before resampling, included)
+// and every map.
+TEST(FastSlam, DeferredMapWritesGiveTheSameBits) {
+  std::vector<FirstSightingCase> cases(5);
+  cases[1].fastslam2 = true;  // its proposal reads the particles' maps
+  cases[2].kind = SensorKind::kMono;
+  // Steps after a resampling that do not resample: a lower threshold, and a
+  // proposal closer to the truth (flatter weights).
+  cases[3].ess_threshold = 0.5;
+  cases[3].proposal_noise = 0.03;
+  cases[4].active_window = 0;  // no unobserved lists
+  for (FirstSightingCase c : cases) {
+    SCOPED_TRACE(std::string(c.kind == SensorKind::kMono ? "mono" : "stereo") +
+                 (c.fastslam2 ? " fastslam2" : " odometry") + ", window " +
+                 std::to_string(c.active_window) + ", ESS threshold " +
+                 std::to_string(c.ess_threshold));
+    const FirstSightingRun deferred = RunFirstSightingCase(c, false);
+    c.defer_map_writes = false;
+    const FirstSightingRun direct = RunFirstSightingCase(c, false);
+    ExpectSameBits(deferred, direct);
+    // Both ways were taken: after a resampling, a step that wrote fewer maps
+    // than particles (it resampled too), and one that wrote them all (it did
+    // not); the reference always writes them all.
+    int fewer = 0, deferred_all = 0;
+    const int n = deferred.steps.front().num_particles;
+    for (size_t k = 1; k < deferred.steps.size(); ++k) {
+      EXPECT_EQ(direct.steps[k].map_writes, n) << "step " << k;
+      if (!deferred.steps[k - 1].resampled) {
+        EXPECT_EQ(deferred.steps[k].map_writes, n) << "step " << k;
+      } else if (deferred.steps[k].resampled) {
+        EXPECT_LT(deferred.steps[k].map_writes, n) << "step " << k;
+        EXPECT_GT(deferred.steps[k].map_writes, 0) << "step " << k;
+        ++fewer;
+      } else {
+        EXPECT_EQ(deferred.steps[k].map_writes, n) << "step " << k;
+        ++deferred_all;
+      }
+    }
+    EXPECT_GT(fewer, 0);
+    if (c.ess_threshold < 0.9) {
+      EXPECT_GT(deferred_all, 0);
     }
   }
 }

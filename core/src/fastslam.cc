@@ -201,6 +201,13 @@ struct FastSlam::ParticleResult {
   int gated = 0;
   int created = 0;
   int deleted = 0;
+  int64_t landmarks = 0;  // ParticleLandmarks(particle).size() after the update
+
+  bool operator==(const ParticleResult& o) const {
+    return log_likelihood == o.log_likelihood && log_prior == o.log_prior && log_q == o.log_q &&
+           associated == o.associated && gated == o.gated && created == o.created &&
+           deleted == o.deleted && landmarks == o.landmarks;
+  }
 };
 
 namespace {
@@ -250,6 +257,7 @@ void FastSlam::Initialize(const SE3& T_w_c0, const LandmarkMap& prior_map) {
   best_ = 0;
   step_ = 0;
   lost_frames_ = 0;
+  resampled_last_step_ = false;
 }
 
 int64_t FastSlam::LandmarkIdOf(int64_t track_id) const {
@@ -397,9 +405,8 @@ void FastSlam::UpdateFirstSightings(const FrameMeasurements& frame, FrameAssocia
   a->sightings = std::move(table);
 }
 
-void FastSlam::UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
-                              const FrameAssociation& association, bool first,
-                              const ParticleDensity* density, ParticleResult* result) {
+void FastSlam::SamplePose(int i, const ProposalContext& context, const FrameMeasurements& frame,
+                          bool first, const ParticleDensity* density, ParticleResult* result) {
   Particle& particle = particles_[i];
   const SE3 T_prev = particle.T_w_c;
   SE3 T_w_c = T_prev;
@@ -427,6 +434,13 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     particle.T_w_c = T_w_c;
   }
   particle.history = ExtendHistory(particle.history, step_, frame.frame_index, frame.timestamp, T_w_c);
+}
+
+void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
+                               const FrameAssociation& association, bool write,
+                               ParticleResult* result) {
+  Particle& particle = particles_[i];
+  const SE3& T_w_c = particle.T_w_c;
   // The landmark of a first sighting for this particle: made from its pose
   // at the sighting's step (at most active_window + 1 steps back).
   const FirstSightings& sightings = *association.sightings;
@@ -454,15 +468,22 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
   // id occurs twice this frame, when a later feature must see the earlier
   // update. Each id gets at most one entry: the features' ids are distinct,
   // and the unobserved ones are not among them.
+  // Without `write` (batch updates only) nothing is written: the map's size
+  // change is counted instead, from whether each id is in the map now.
+  if (!write && !batch_updates)
+    throw std::logic_error("FastSlam: a count-only update needs batch updates");
   std::vector<LandmarkMap::Replacement> pending;
-  if (batch_updates)
+  if (write && batch_updates)
     pending.reserve(frame.features.size() + association.unobserved_active.size());
-  auto store = [&](int64_t id, Landmark&& l) {
-    if (batch_updates) pending.emplace_back(id, LandmarkMap::MakeValue(std::move(l)));
+  int64_t size_change = 0;
+  auto store = [&](int64_t id, bool mapped, Landmark&& l) {
+    if (!write) size_change += mapped ? 0 : 1;
+    else if (batch_updates) pending.emplace_back(id, LandmarkMap::MakeValue(std::move(l)));
     else map.Set(id, std::move(l));
   };
-  auto erase = [&](int64_t id) {
-    if (batch_updates) pending.emplace_back(id, nullptr);
+  auto erase = [&](int64_t id, bool mapped) {
+    if (!write) size_change -= mapped ? 1 : 0;
+    else if (batch_updates) pending.emplace_back(id, nullptr);
     else map.Erase(id);
     ++result->deleted;
   };
@@ -470,9 +491,9 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     return predicted >= options_.deletion_min_predicted &&
            observed < options_.deletion_min_ratio * predicted;
   };
-  auto maybe_delete = [&](int64_t id, const Landmark& l) {
+  auto maybe_delete = [&](int64_t id, bool mapped, const Landmark& l) {
     if (!poorly_observed(l.num_observed, l.num_predicted)) return false;
-    erase(id);
+    erase(id, mapped);
     return true;
   };
   // The frames a landmark went unobserved but predicted in view, up to the
@@ -527,6 +548,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     const Landmark* existing = batch_updates ? in_map[k] : map.Find(id);
     Landmark held;  // the landmark of a first sighting this particle holds
     // (the particle's list and table are still the last step's here)
+    const bool mapped = existing != nullptr;  // in the map (not a held sighting)
     if (!existing)
       if (const FirstSighting* s = held_first_sighting(k)) {
         held = make_landmark(*s);
@@ -537,14 +559,14 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       // like every sighting seen again (its unobserved count with it).
       if (existing == &held) {
         held.num_predicted += take_unobserved_count(k);
-        store(id, std::move(held));
+        store(id, false, std::move(held));
       }
       continue;
     }
     if (!existing) {
       FirstSighting sighting;
       if (!SightingOf(f, z, frame, &sighting)) continue;
-      store(id, sightings.MakeLandmark(sighting, T_w_c));
+      store(id, false, sightings.MakeLandmark(sighting, T_w_c));
       ++result->created;
       continue;
     }
@@ -553,7 +575,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     l.num_predicted += take_unobserved_count(k) + 1;  // + 1: in view, the frontend saw it
     if (!pred.valid) {
       ++result->gated;
-      if (!maybe_delete(id, l)) store(id, std::move(l));
+      if (!maybe_delete(id, mapped, l)) store(id, mapped, std::move(l));
       continue;
     }
     const Eigen::Matrix3d noise = sensor_.Noise(z, frame.pixel_sigma, frame.disparity_sigma);
@@ -580,7 +602,7 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     if (!upd.valid) {
       // S not positive definite: no information from this measurement.
       ++result->gated;
-      store(id, std::move(l));
+      store(id, mapped, std::move(l));
       continue;
     }
     // Robust likelihood: the distance counts at most `gate`.
@@ -604,14 +626,19 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     } else {
       ++result->gated;
     }
-    if (!maybe_delete(id, l)) store(id, std::move(l));
+    if (!maybe_delete(id, mapped, l)) store(id, mapped, std::move(l));
   }
 
   // Recently seen landmarks not observed this frame: predicted in view? The
   // list carries over the ones unobserved last frame too; those seen last
   // frame are looked up. A landmark leaving the window gets its count back.
   const std::vector<int64_t>& active = association.unobserved_active;
-  auto unobserved = std::make_shared<std::vector<UnobservedLandmark>>();
+  // Counting only, the list goes to a buffer the thread reuses.
+  std::shared_ptr<std::vector<UnobservedLandmark>> written;
+  thread_local std::vector<UnobservedLandmark> scratch;
+  if (write) written = std::make_shared<std::vector<UnobservedLandmark>>();
+  else scratch.clear();
+  std::vector<UnobservedLandmark>* unobserved = write ? written.get() : &scratch;
   unobserved->reserve(active.size());
   std::vector<int64_t> lookup_ids;
   std::vector<size_t> lookup_at;
@@ -620,15 +647,17 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
     const UnobservedLandmark& e = before[k];
     if (count_taken[k]) return;
     if (e.first_sighting) {  // into the map
+      if (!write) return store(e.id, false, Landmark());
       Landmark l = make_landmark(*e.first_sighting);
       l.num_predicted += e.predicted_since_seen;
-      store(e.id, std::move(l));
+      store(e.id, false, std::move(l));
       return;
     }
     if (!e.landmark || e.predicted_since_seen == 0) return;
+    if (!write) return store(e.id, true, Landmark());
     Landmark l = *e.landmark;
     l.num_predicted += e.predicted_since_seen;
-    store(e.id, std::move(l));
+    store(e.id, true, std::move(l));
   };
   for (size_t j = 0; j < active.size(); ++j) {
     const int64_t id = active[j];
@@ -664,19 +693,24 @@ void FastSlam::UpdateParticle(int i, const ProposalContext& context, const Frame
       const int predicted = e.landmark ? e.landmark->num_predicted : FirstSightings::kPredicted;
       if (poorly_observed(observed, predicted + e.predicted_since_seen)) {
         if (e.first_sighting) ++result->deleted;  // in no map: nothing to erase
-        else erase(e.id);
+        else erase(e.id, true);
         e.landmark = nullptr;
         e.first_sighting = nullptr;
       }
     }
     held_sightings += e.first_sighting ? 1 : 0;
   }
-  particle.unobserved = std::move(unobserved);
+  if (!write) {
+    result->landmarks = static_cast<int64_t>(map.size()) + size_change + held_sightings;
+    return;
+  }
+  particle.unobserved = std::move(written);
   particle.first_sightings = association.sightings;
   particle.num_first_sightings = held_sightings;
   std::sort(pending.begin(), pending.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
   map.SetSorted(pending);
+  result->landmarks = static_cast<int64_t>(ParticleLandmarks(particle).size());
 }
 
 std::vector<int> FastSlam::FirstOfSameState() const {
@@ -776,11 +810,22 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
 
   const auto t1 = std::chrono::steady_clock::now();
 
+  // A resampled step keeps the updated maps of the few particles it copies
+  // (RS-SLAM's weights are peaked: on KITTI and the street the next set
+  // descends from 2 to 7 of 100). So after a resampling, when the next one is
+  // likely, every particle's update first only weighs it and counts its
+  // landmarks, and the maps of the particles that go on are written after
+  // resampling, by the same function on the same inputs (the same bits).
+  // Most of an update's time is in writing the map (new values, tree paths,
+  // the unobserved list) and in freeing what the dropped particles wrote.
+  const bool deferred_writes =
+      options_.defer_map_writes && !first && association.batch_updates && resampled_last_step_;
   std::vector<ParticleResult> results(n);
   if (first) {
     // All particles sit at the same pose and initialisation is deterministic:
     // build the first map once and share it.
-    UpdateParticle(0, context, frame, association, first, nullptr, &results[0]);
+    SamplePose(0, context, frame, first, nullptr, &results[0]);
+    UpdateLandmarks(0, frame, association, /*write=*/true, &results[0]);
     for (int i = 1; i < n; ++i) {
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
@@ -789,6 +834,7 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
       particles_[i].num_first_sightings = particles_[0].num_first_sightings;
       results[i] = results[0];
     }
+    summary.map_writes = 1;
   } else {
     // The proposal's per-state work once per distinct state, then every particle.
     const std::vector<int> same_as = FirstOfSameState();
@@ -801,8 +847,10 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
       densities[i] = proposal_->PrepareParticle(ParticleView{i, &particles_[i]});
     });
     pool_->ParallelFor(n, [&](int i) {
-      UpdateParticle(i, context, frame, association, first, densities[same_as[i]].get(), &results[i]);
+      SamplePose(i, context, frame, first, densities[same_as[i]].get(), &results[i]);
+      UpdateLandmarks(i, frame, association, /*write=*/!deferred_writes, &results[i]);
     });
+    if (!deferred_writes) summary.map_writes = n;
   }
   first_sightings_ = association.sightings;
   const auto t2 = std::chrono::steady_clock::now();
@@ -825,16 +873,46 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     w[i] = std::exp(log_w[i]);
   }
   // Estimates before resampling.
-  Summarise(w, true, T_w_c_true, &summary);
+  std::vector<int64_t> landmarks(n);
+  for (int i = 0; i < n; ++i) landmarks[i] = results[i].landmarks;
+  Summarise(w, landmarks, true, T_w_c_true, &summary);
   summary.associated = results[best_].associated;
   summary.gated = results[best_].gated;
   summary.new_landmarks = results[best_].created;
   summary.deleted_landmarks = results[best_].deleted;
 
   // Adaptive resampling; copying a particle copies its map and history roots.
-  if (!first && summary.ess_ratio < options_.resampling.ess_threshold) {
+  const bool resample = !first && summary.ess_ratio < options_.resampling.ess_threshold;
+  std::vector<int> ancestors;
+  if (resample) {
     CounterRng rng(options_.seed, static_cast<uint64_t>(step_), 0, RngStream::kResampling);
-    const std::vector<int> ancestors = Resample(options_.resampling.scheme, w, n, &rng);
+    ancestors = Resample(options_.resampling.scheme, w, n, &rng);
+  }
+  if (deferred_writes) {
+    // The map updates of the particles that go on: the resampled ones (their
+    // copies share the result), or all without resampling.
+    std::vector<int> writers;
+    if (resample) {
+      writers = ancestors;
+      std::sort(writers.begin(), writers.end());
+      writers.erase(std::unique(writers.begin(), writers.end()), writers.end());
+    } else {
+      writers.resize(n);
+      std::iota(writers.begin(), writers.end(), 0);
+    }
+    summary.map_writes = static_cast<int>(writers.size());
+    std::vector<ParticleResult> written(writers.size());
+    pool_->ParallelFor(static_cast<int>(writers.size()), [&](int k) {
+      UpdateLandmarks(writers[k], frame, association, /*write=*/true, &written[k]);
+      ParticleResult expected = results[writers[k]];
+      written[k].log_prior = expected.log_prior;  // SamplePose's, not repeated
+      written[k].log_q = expected.log_q;
+      if (!(written[k] == expected))
+        throw std::logic_error("FastSlam: particle " + std::to_string(writers[k]) +
+                               "'s map update differs from its counted update");
+    });
+  }
+  if (resample) {
     std::vector<Particle> next(n);
     const double uniform = -std::log(static_cast<double>(n));
     for (int i = 0; i < n; ++i) {
@@ -845,11 +923,13 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     best_ = static_cast<int>(std::lower_bound(ancestors.begin(), ancestors.end(), best_) - ancestors.begin());
     std::swap(particles_, next);
     // The dropped particles free the landmarks and tree nodes no survivor
-    // shares, most of a frame's new ones: one particle a task (the counts
-    // are atomic), on every thread, not serially here.
+    // shares (without deferred writes most of a frame's new ones): one
+    // particle a task (the counts are atomic), on every thread, not serially
+    // here.
     pool_->ParallelFor(n, [&](int i) { next[i] = Particle(); });
     summary.resampled = true;
   }
+  resampled_last_step_ = resample;
   const auto t3 = std::chrono::steady_clock::now();
 
   previous_frame_ = frame;
@@ -861,8 +941,8 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   return summary;
 }
 
-void FastSlam::Summarise(const std::vector<double>& w, bool new_mean, const std::optional<SE3>& T_w_c_true,
-                         StepSummary* summary) {
+void FastSlam::Summarise(const std::vector<double>& w, const std::vector<int64_t>& landmarks,
+                         bool new_mean, const std::optional<SE3>& T_w_c_true, StepSummary* summary) {
   const int n = static_cast<int>(particles_.size());
   summary->ess = EffectiveSampleSize(w);
   summary->ess_ratio = summary->ess / n;
@@ -871,13 +951,13 @@ void FastSlam::Summarise(const std::vector<double>& w, bool new_mean, const std:
   double landmark_sum = 0;
   for (int i = 0; i < n; ++i) {
     poses[i] = particles_[i].T_w_c;
-    landmark_sum += static_cast<double>(ParticleLandmarks(particles_[i]).size());
+    landmark_sum += static_cast<double>(landmarks[i]);
   }
   if (new_mean) T_w_c_mean_ = AveragePoses(poses, w);
   summary->T_w_c_mean = T_w_c_mean_;
   summary->T_w_c_best = particles_[best_].T_w_c;
   summary->best_particle = best_;
-  summary->landmarks = static_cast<int>(ParticleLandmarks(particles_[best_]).size());
+  summary->landmarks = static_cast<int>(landmarks[best_]);
   summary->mean_landmarks = landmark_sum / n;
   if (T_w_c_true) {
     summary->has_ground_truth = true;
@@ -900,15 +980,17 @@ StepSummary FastSlam::HoldFrame(const FrameMeasurements& frame, const std::optio
   // previous frame stays the one the proposal pairs the next frame with.
   const auto t1 = std::chrono::steady_clock::now();
   std::vector<double> w(particles_.size());
+  std::vector<int64_t> landmarks(particles_.size());
   for (size_t i = 0; i < particles_.size(); ++i) {
     Particle& p = particles_[i];
     p.history = ExtendHistory(p.history, step_, frame.frame_index, frame.timestamp, p.T_w_c);
     w[i] = std::exp(p.log_weight);
+    landmarks[i] = static_cast<int64_t>(ParticleLandmarks(p).size());
   }
   // The estimates are the last ones too: a resampled set's mean differs from
   // it by noise, and its weights are all equal (best_ stays the copy of the
   // best particle that Step kept).
-  Summarise(w, false, T_w_c_true, &summary);
+  Summarise(w, landmarks, false, T_w_c_true, &summary);
   ++step_;
   const auto t2 = std::chrono::steady_clock::now();
   summary.prepare_ms = Ms(t0, t1);

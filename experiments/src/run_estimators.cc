@@ -121,7 +121,8 @@ class FastSlamEstimator : public RunEstimator {
     if (loop_closure_) AddLoopColumns(loop, frame, &out);
     out.timings.Add("prepare_ms", s.prepare_ms)
         .Add("particles_ms", s.particles_ms)
-        .Add("resample_ms", s.resample_ms);
+        .Add("resample_ms", s.resample_ms)
+        .Add("map_writes", s.map_writes);
     if (loop_closure_)
       out.timings.Add("loop_query_ms", loop.detection.query_ms)
           .Add("loop_verify_ms", loop.detection.verify_ms);

@@ -75,6 +75,12 @@ struct FastSlamOptions {
   // ones checked for "predicted in view but not observed" (checking all M
   // would cost O(M) per particle and frame).
   int active_window = 10;
+  // After a resampling step, the next step first only weighs every particle
+  // and counts its landmarks, and writes the maps after resampling, for the
+  // particles it keeps (their copies share them): RS-SLAM's peaked weights
+  // keep 2 to 7 of 100. The same results (tested) at about a third of the
+  // update's time; false: every particle writes its map as it is weighed.
+  bool defer_map_writes = true;
 
   // Monocular initialisation (Civera et al. 2008, sec. III-C): inverse depth
   // rho0 +- sigma_rho (1/m), converted to XYZ when the linearity index falls
@@ -174,8 +180,9 @@ class FastSlam {
   // The summary's estimates from the particles and their weights w (sum 1):
   // ESS, landmark counts, errors against the truth; with new_mean the best
   // particle and the mean pose are chosen anew (otherwise kept).
-  void Summarise(const std::vector<double>& w, bool new_mean, const std::optional<SE3>& T_w_c_true,
-                 StepSummary* summary);
+  // `landmarks`: each particle's count after the step (ParticleLandmarks).
+  void Summarise(const std::vector<double>& w, const std::vector<int64_t>& landmarks, bool new_mean,
+                 const std::optional<SE3>& T_w_c_true, StepSummary* summary);
   // A frame the proposal holds (Proposal::HoldsFrame): the last poses again.
   StepSummary HoldFrame(const FrameMeasurements& frame, const std::optional<SE3>& T_w_c_true,
                         std::chrono::steady_clock::time_point t0, StepSummary summary);
@@ -184,10 +191,17 @@ class FastSlam {
   // Every particle that holds the first sighting of `id` gets its landmark in
   // its map, and the table drops it (loop closure).
   void MaterialiseFirstSighting(int64_t id);
-  // `density`: the proposal's PrepareParticle() for the particle's state, or nullptr.
-  void UpdateParticle(int i, const ProposalContext& context, const FrameMeasurements& frame,
-                      const FrameAssociation& association, bool first, const ParticleDensity* density,
-                      ParticleResult* result);
+  // Particle i's new pose from the proposal (its prior and proposal
+  // densities into *result) and its path's new node. `density`: the
+  // proposal's PrepareParticle() for the particle's state, or nullptr.
+  void SamplePose(int i, const ProposalContext& context, const FrameMeasurements& frame, bool first,
+                  const ParticleDensity* density, ParticleResult* result);
+  // The frame's landmark updates at particle i's new pose: the likelihood and
+  // the counts into *result, and with `write` the particle's new map and
+  // lists. Without it (batch updates only) the particle keeps the last step's,
+  // and result->landmarks is counted from what would be written.
+  void UpdateLandmarks(int i, const FrameMeasurements& frame, const FrameAssociation& association,
+                       bool write, ParticleResult* result);
   // Per particle, the first particle with the same state (resampled copies
   // of one particle that no step has moved since): PrepareParticle's unit.
   std::vector<int> FirstOfSameState() const;
@@ -211,6 +225,7 @@ class FastSlam {
   int best_ = 0;
   int step_ = 0;
   int lost_frames_ = 0;  // consecutive frames whose proposal found no motion
+  bool resampled_last_step_ = false;
 };
 
 // Writes the landmarks' world points (inverse-depth ones with rho > 0

@@ -63,8 +63,12 @@ struct StepSummary {
   // Wall time, ms.
   double prepare_ms = 0;    // Proposal::Prepare
   double particles_ms = 0;  // sampling, landmark updates, weights (parallel)
-  double resample_ms = 0;
+  double resample_ms = 0;   // resampling and the deferred map writes
   double total_ms = 0;
+  // Particles whose map and lists this step wrote: all of them, or, when the
+  // writes were deferred (FastSlamOptions::defer_map_writes), those the
+  // resampling kept.
+  int map_writes = 0;
 };
 
 }  // namespace rsslam
