@@ -1,5 +1,6 @@
 #include "rsslam/frontends/image_io.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -18,10 +19,15 @@ namespace rsslam {
 namespace {
 
 std::vector<unsigned char> ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, 0, "cannot open image file");
-  return std::vector<unsigned char>((std::istreambuf_iterator<char>(in)),
-                                    std::istreambuf_iterator<char>());
+  // One read of the file's size: through a stream iterator, byte by byte, the
+  // copy cost a third of the PNG decoding.
+  const std::streamoff size = in.tellg();
+  std::vector<unsigned char> bytes(static_cast<size_t>(std::max<std::streamoff>(size, 0)));
+  if (size < 0 || !in.seekg(0) || !in.read(reinterpret_cast<char*>(bytes.data()), size))
+    throw InputError(path, 0, "cannot read image file");
+  return bytes;
 }
 
 bool IsPng(const std::vector<unsigned char>& bytes) {

@@ -187,17 +187,26 @@ bool StereoMatcher::Refine(const cv::Mat& left_image, const cv::Mat& right_image
   if (v - w < 0 || v + w >= left_image.rows || ul - w < 0 || ul + w >= left_image.cols) return false;
   if (ur0 - s - w < 0 || ur0 + s + w >= right_image.cols) return false;
   const int side = 2 * w + 1;
-  const cv::Mat lp = left_image(cv::Rect(ul - w, v - w, side, side));
-  const double left_mean = cv::mean(lp)[0];
+  // The patches by pointer: cv::Mat headers and cv::mean cost more than the
+  // SAD itself. The mean is cv::mean's, the integer sum times 1 / count.
+  const size_t left_step = left_image.step[0], right_step = right_image.step[0];
+  const uchar* const lp = left_image.ptr<uchar>(v - w) + (ul - w);
+  auto mean = [&](const uchar* p, size_t step) {
+    int sum = 0;
+    for (int y = 0; y < side; ++y, p += step)
+      for (int x = 0; x < side; ++x) sum += p[x];
+    return static_cast<double>(sum) * (1. / (side * side));
+  };
+  const double left_mean = mean(lp, left_step);
   std::vector<double> sad(2 * s + 1);
   for (int k = -s; k <= s; ++k) {
-    const cv::Mat rp = right_image(cv::Rect(ur0 + k - w, v - w, side, side));
+    const uchar* const rp = right_image.ptr<uchar>(v - w) + (ur0 + k - w);
     // Zero-mean SAD: the two KITTI / EuRoC cameras differ in gain.
-    const double offset = cv::mean(rp)[0] - left_mean;
+    const double offset = mean(rp, right_step) - left_mean;
     double sum = 0;
     for (int y = 0; y < side; ++y) {
-      const uchar* a = lp.ptr<uchar>(y);
-      const uchar* b = rp.ptr<uchar>(y);
+      const uchar* a = lp + y * left_step;
+      const uchar* b = rp + y * right_step;
       for (int x = 0; x < side; ++x) sum += std::abs(static_cast<double>(a[x]) - b[x] + offset);
     }
     sad[k + s] = sum;
