@@ -4,6 +4,7 @@
 
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <array>
@@ -162,6 +163,56 @@ TEST(Descriptors, EveryHammingKernelMatchesANaiveCount) {
   EXPECT_GE(kernels_run, 1);
   EXPECT_TRUE(HammingKernelSupported(HammingKernelInUse()));
   std::cout << "Hamming kernel in use: " << ToString(HammingKernelInUse()) << "\n";
+}
+
+// The distances with every row's running nearest query: over queries in
+// ascending order, every kernel gives the naive scan's nearest (the first on
+// ties) for row counts around the AVX-512 kernel's blocks of 16.
+TEST(Descriptors, EveryHammingKernelKeepsEachRowsNearestQuery) {
+  std::mt19937_64 rng(11);
+  int kernels_run = 0;
+  for (HammingKernel kernel :
+       {HammingKernel::kGeneric, HammingKernel::kPopcnt, HammingKernel::kAvx512}) {
+    if (!HammingKernelSupported(kernel)) {
+      EXPECT_THROW(HammingDistancesAndNearestWith(kernel, nullptr, 0, 4, nullptr, 0, nullptr,
+                                                  nullptr, nullptr),
+                   std::invalid_argument);
+      continue;
+    }
+    ++kernels_run;
+    for (int words : {4, 8}) {
+      for (int n : {0, 1, 15, 16, 17, 31, 32, 33, 100}) {
+        // Few distinct bits, so that distances tie often.
+        auto word = [&] { return rng() & rng() & rng() & 0x0F0F0F0F0F0F0F0Full; };
+        std::vector<uint64_t> rows(size_t(n) * words);
+        for (auto& w : rows) w = word();
+        const int num_queries = 9;
+        std::vector<uint64_t> queries(size_t(num_queries) * words);
+        for (auto& w : queries) w = word();
+        std::vector<uint32_t> nearest_d(n, std::numeric_limits<uint32_t>::max()), out(n);
+        std::vector<int32_t> nearest_q(n, -1);
+        std::vector<uint32_t> naive_d(n, std::numeric_limits<uint32_t>::max());
+        std::vector<int32_t> naive_q(n, -1);
+        for (int32_t query = 0; query < num_queries; ++query) {
+          const uint64_t* q = &queries[size_t(query) * words];
+          HammingDistancesAndNearestWith(kernel, rows.data(), n, words, q, query, out.data(),
+                                         nearest_d.data(), nearest_q.data());
+          for (int i = 0; i < n; ++i) {
+            uint32_t d = 0;
+            for (int w = 0; w < words; ++w) d += __builtin_popcountll(rows[size_t(i) * words + w] ^ q[w]);
+            ASSERT_EQ(out[i], d) << ToString(kernel) << " n " << n << " row " << i;
+            if (d < naive_d[i]) {
+              naive_d[i] = d;
+              naive_q[i] = query;
+            }
+          }
+        }
+        EXPECT_EQ(nearest_d, naive_d) << ToString(kernel) << " words " << words << " n " << n;
+        EXPECT_EQ(nearest_q, naive_q) << ToString(kernel) << " words " << words << " n " << n;
+      }
+    }
+  }
+  EXPECT_GE(kernels_run, 1);
 }
 
 TEST(VocabularyTree, BinaryClustersRecoveredAndTreeShapeBounded) {

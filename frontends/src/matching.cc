@@ -151,14 +151,11 @@ class BinaryLinearIndex : public DescriptorIndex {
     for (int i = 0; i < queries.rows; ++i) {
       std::fill(q.begin(), q.end(), 0);
       std::memcpy(q.data(), queries.ptr(i), bytes_);
-      HammingDistances(data_.data(), rows_, words_, q.data(), d.data());
       if (reverse_best) {
-        for (int j = 0; j < rows_; ++j) {
-          if (d[j] < reverse_distance[j]) {
-            reverse_distance[j] = d[j];
-            (*reverse_best)[j] = i;
-          }
-        }
+        HammingDistancesAndNearest(data_.data(), rows_, words_, q.data(), i, d.data(),
+                                   reverse_distance.data(), reverse_best->data());
+      } else {
+        HammingDistances(data_.data(), rows_, words_, q.data(), d.data());
       }
       // Insertion into the k best (k is a handful), in integers. Once k are
       // in, most rows fail the comparison with the k-th: a block of rows is

@@ -21,6 +21,15 @@ int NearestHamming256(const uint64_t* rows, int n, const uint64_t* q, uint32_t* 
 // stored contiguously.
 void HammingDistances(const uint64_t* rows, int n, int words, const uint64_t* q, uint32_t* out);
 
+// HammingDistances, and the running nearest query of every row: where
+// out[i] < nearest_distance[i], nearest_distance[i] = out[i] and
+// nearest_query[i] = query (so over queries in ascending order the first
+// nearest wins ties). For the frontend's bijective matching, which needs
+// every row's nearest query from the same distances.
+void HammingDistancesAndNearest(const uint64_t* rows, int n, int words, const uint64_t* q,
+                                int32_t query, uint32_t* out, uint32_t* nearest_distance,
+                                int32_t* nearest_query);
+
 enum class HammingKernel {
   kGeneric,  // the compiler's popcount for generic x86-64
   kPopcnt,   // the popcnt instruction
@@ -34,5 +43,8 @@ bool HammingKernelSupported(HammingKernel kernel);
 // distances). Throws std::invalid_argument when the CPU lacks it.
 void HammingDistancesWith(HammingKernel kernel, const uint64_t* rows, int n, int words,
                           const uint64_t* q, uint32_t* out);
+void HammingDistancesAndNearestWith(HammingKernel kernel, const uint64_t* rows, int n, int words,
+                                    const uint64_t* q, int32_t query, uint32_t* out,
+                                    uint32_t* nearest_distance, int32_t* nearest_query);
 
 }  // namespace rsslam
