@@ -193,6 +193,24 @@ struct FastSlam::FrameAssociation {
   std::vector<const FirstSighting*> previous_sighting;
 };
 
+// What a particle's landmark update reads from its state before the step:
+// the same for every copy of that state (FirstOfSameState: one map, path,
+// list and table), so looked up once a state, not once a particle.
+struct FastSlam::StateLookups {
+  // Per feature: its entry in the last unobserved list or -1, its map
+  // landmark (batch updates only) and the first sighting the state holds.
+  std::vector<int32_t> before_at;
+  std::vector<const Landmark*> in_map;
+  std::vector<const FirstSighting*> held;
+  // This step's unobserved list before its visibility tests: for every
+  // association.unobserved_active id, the last list's entry, a first
+  // sighting made last step, or the map's landmark (or neither).
+  std::vector<UnobservedLandmark> carried;
+  // The last list's entries not carried (seen this frame, or out of the
+  // window), ascending.
+  std::vector<int32_t> leaving;
+};
+
 struct FastSlam::ParticleResult {
   double log_likelihood = 0;
   double log_prior = 0;
@@ -436,9 +454,78 @@ void FastSlam::SamplePose(int i, const ProposalContext& context, const FrameMeas
   particle.history = ExtendHistory(particle.history, step_, frame.frame_index, frame.timestamp, T_w_c);
 }
 
+void FastSlam::LookUpState(int i, const FrameAssociation& association, StateLookups* out) const {
+  const Particle& particle = particles_[i];
+  const size_t num_features = association.landmark_ids.size();
+  static const std::vector<UnobservedLandmark> kNone;
+  const std::vector<UnobservedLandmark>& before = particle.unobserved ? *particle.unobserved : kNone;
+  // The features in id order merged with the sorted list.
+  out->before_at.assign(num_features, -1);
+  for (size_t r = 0, b = 0; r < num_features; ++r) {
+    const int64_t id = association.sorted_ids[r];
+    while (b < before.size() && before[b].id < id) ++b;
+    if (b < before.size() && before[b].id == id)
+      out->before_at[association.by_id[r]] = static_cast<int32_t>(b);
+  }
+  out->in_map.clear();
+  if (association.batch_updates) {
+    std::vector<const Landmark*> found;
+    particle.map.FindSorted(association.sorted_ids, &found);
+    out->in_map.resize(num_features);
+    for (size_t r = 0; r < num_features; ++r) out->in_map[association.by_id[r]] = found[r];
+  }
+  const FirstSightings* table = particle.first_sightings.get();
+  out->held.assign(num_features, nullptr);
+  if (table)
+    for (size_t k = 0; k < num_features; ++k) {
+      const FirstSighting* s = table == association.previous_sightings
+                                   ? association.previous_sighting[k]
+                                   : table->Find(association.landmark_ids[k]);
+      const int32_t b = out->before_at[k];
+      out->held[k] = HeldFirstSighting(*table, s, b >= 0 ? &before[b] : nullptr);
+    }
+
+  // Recently seen landmarks not observed this frame: the list carries over
+  // the ones unobserved last frame; those seen last frame are looked up.
+  const std::vector<int64_t>& active = association.unobserved_active;
+  std::vector<UnobservedLandmark>& carried = out->carried;
+  carried.clear();
+  carried.reserve(active.size());
+  out->leaving.clear();
+  std::vector<int64_t> lookup_ids;
+  std::vector<size_t> lookup_at;
+  size_t b = 0;
+  for (size_t j = 0; j < active.size(); ++j) {
+    const int64_t id = active[j];
+    for (; b < before.size() && before[b].id < id; ++b) out->leaving.push_back(static_cast<int32_t>(b));
+    if (b < before.size() && before[b].id == id) {
+      carried.push_back(before[b++]);
+    } else if (const FirstSighting* s = association.unobserved_sightings[j]) {
+      // Made last step, unobserved now: no particle has deleted it yet.
+      UnobservedLandmark e{id, nullptr, s, 0};
+      const SE3* pose = PoseAtStep(particle.history.get(), s->step);
+      if (!pose) throw std::logic_error("first sighting older than the particle's path");
+      association.sightings->HomogeneousWorld(*s, *pose, &e.q_w, &e.w);
+      carried.push_back(e);
+    } else {
+      lookup_at.push_back(carried.size());
+      lookup_ids.push_back(id);
+      carried.push_back(UnobservedLandmark{id, nullptr, nullptr, 0});
+    }
+  }
+  for (; b < before.size(); ++b) out->leaving.push_back(static_cast<int32_t>(b));
+  std::vector<const Landmark*> found;
+  particle.map.FindSorted(lookup_ids, &found);
+  for (size_t j = 0; j < found.size(); ++j) {
+    UnobservedLandmark& e = carried[lookup_at[j]];
+    e.landmark = found[j];
+    if (e.landmark) e.landmark->HomogeneousWorld(&e.q_w, &e.w);
+  }
+}
+
 void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
-                               const FrameAssociation& association, bool write,
-                               ParticleResult* result) {
+                               const FrameAssociation& association, const StateLookups& state,
+                               bool write, ParticleResult* result) {
   Particle& particle = particles_[i];
   const SE3& T_w_c = particle.T_w_c;
   // The landmark of a first sighting for this particle: made from its pose
@@ -500,24 +587,9 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
   // last frame (Particle::unobserved).
   static const std::vector<UnobservedLandmark> kNone;
   const std::vector<UnobservedLandmark>& before = particle.unobserved ? *particle.unobserved : kNone;
-  // Per feature, from one merge of the features in id order with the
-  // sorted lists: its entry in `before`, and (batch updates) its landmark
-  // in the map. Otherwise the loop looks the map up as it writes.
-  const size_t num_features = frame.features.size();
-  std::vector<int32_t> before_at(num_features, -1);
-  for (size_t r = 0, b = 0; r < num_features; ++r) {
-    const int64_t id = association.sorted_ids[r];
-    while (b < before.size() && before[b].id < id) ++b;
-    if (b < before.size() && before[b].id == id)
-      before_at[association.by_id[r]] = static_cast<int32_t>(b);
-  }
-  std::vector<const Landmark*> in_map;
-  if (batch_updates) {
-    std::vector<const Landmark*> found;
-    map.FindSorted(association.sorted_ids, &found);
-    in_map.resize(num_features);
-    for (size_t r = 0; r < num_features; ++r) in_map[association.by_id[r]] = found[r];
-  }
+  // Per feature (StateLookups): its entry in `before`, and (batch updates)
+  // its landmark in the map; otherwise the loop looks the map up as it writes.
+  const std::vector<int32_t>& before_at = state.before_at;
   std::vector<char> count_taken(before.size(), 0);  // by an update below
   auto take_unobserved_count = [&](size_t k) {
     if (before_at[k] < 0) return 0;
@@ -526,14 +598,6 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     if (taken) return 0;
     taken = 1;
     return static_cast<int>(before[before_at[k]].predicted_since_seen);
-  };
-  const FirstSightings* table = particle.first_sightings.get();
-  auto held_first_sighting = [&](size_t k) -> const FirstSighting* {
-    if (!table) return nullptr;
-    const FirstSighting* s = table == association.previous_sightings
-                                 ? association.previous_sighting[k]
-                                 : table->Find(association.landmark_ids[k]);
-    return HeldFirstSighting(*table, s, before_at[k] >= 0 ? &before[before_at[k]] : nullptr);
   };
 
   for (size_t k = 0; k < frame.features.size(); ++k) {
@@ -545,12 +609,12 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     Eigen::Vector3d z;
     const bool measured = sensor_.MeasurementOf(f, &z);
     const int64_t id = association.landmark_ids[k];
-    const Landmark* existing = batch_updates ? in_map[k] : map.Find(id);
+    const Landmark* existing = batch_updates ? state.in_map[k] : map.Find(id);
     Landmark held;  // the landmark of a first sighting this particle holds
     // (the particle's list and table are still the last step's here)
     const bool mapped = existing != nullptr;  // in the map (not a held sighting)
     if (!existing)
-      if (const FirstSighting* s = held_first_sighting(k)) {
+      if (const FirstSighting* s = state.held[k]) {
         held = make_landmark(*s);
         existing = &held;
       }
@@ -629,20 +693,8 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     if (!maybe_delete(id, mapped, l)) store(id, mapped, std::move(l));
   }
 
-  // Recently seen landmarks not observed this frame: predicted in view? The
-  // list carries over the ones unobserved last frame too; those seen last
-  // frame are looked up. A landmark leaving the window gets its count back.
-  const std::vector<int64_t>& active = association.unobserved_active;
-  // Counting only, the list goes to a buffer the thread reuses.
-  std::shared_ptr<std::vector<UnobservedLandmark>> written;
-  thread_local std::vector<UnobservedLandmark> scratch;
-  if (write) written = std::make_shared<std::vector<UnobservedLandmark>>();
-  else scratch.clear();
-  std::vector<UnobservedLandmark>* unobserved = write ? written.get() : &scratch;
-  unobserved->reserve(active.size());
-  std::vector<int64_t> lookup_ids;
-  std::vector<size_t> lookup_at;
-  size_t b = 0;
+  // Recently seen landmarks not observed this frame (StateLookups::carried):
+  // predicted in view? A landmark leaving the window gets its count back.
   auto leave = [&](size_t k) {  // seen this frame, or out of the window
     const UnobservedLandmark& e = before[k];
     if (count_taken[k]) return;
@@ -659,33 +711,12 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     l.num_predicted += e.predicted_since_seen;
     store(e.id, true, std::move(l));
   };
-  for (size_t j = 0; j < active.size(); ++j) {
-    const int64_t id = active[j];
-    for (; b < before.size() && before[b].id < id; ++b) leave(b);
-    if (b < before.size() && before[b].id == id) {
-      unobserved->push_back(before[b++]);
-    } else if (const FirstSighting* s = association.unobserved_sightings[j]) {
-      // Made last step, unobserved now: no particle has deleted it yet.
-      UnobservedLandmark e{id, nullptr, s, 0};
-      sightings.HomogeneousWorld(*s, pose_at_sighting(*s), &e.q_w, &e.w);
-      unobserved->push_back(e);
-    } else {
-      lookup_at.push_back(unobserved->size());
-      lookup_ids.push_back(id);
-      unobserved->push_back(UnobservedLandmark{id, nullptr, nullptr, 0});
-    }
-  }
-  for (; b < before.size(); ++b) leave(b);
-  std::vector<const Landmark*> found;
-  map.FindSorted(lookup_ids, &found);
-  for (size_t j = 0; j < found.size(); ++j) {
-    UnobservedLandmark& e = (*unobserved)[lookup_at[j]];
-    e.landmark = found[j];
-    if (e.landmark) e.landmark->HomogeneousWorld(&e.q_w, &e.w);
-  }
+  for (const int32_t k : state.leaving) leave(static_cast<size_t>(k));
+  // Counting only, the carried entries are tested one by one on the stack;
+  // writing, in the particle's new list.
   int held_sightings = association.num_new_sightings;
-  for (UnobservedLandmark& e : *unobserved) {
-    if (!e.first_sighting && !e.landmark) continue;  // none, or deleted
+  auto test_visibility = [&](UnobservedLandmark& e) {
+    if (!e.first_sighting && !e.landmark) return;  // none, or deleted
     if (PredictedVisible(sensor_, HomogeneousInCamera(e.q_w, e.w, T_w_c), e.w)) {
       ++e.predicted_since_seen;
       // The landmark's counts; a held sighting's are MakeLandmark's.
@@ -699,6 +730,16 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
       }
     }
     held_sightings += e.first_sighting ? 1 : 0;
+  };
+  std::shared_ptr<std::vector<UnobservedLandmark>> written;
+  if (write) {
+    written = std::make_shared<std::vector<UnobservedLandmark>>(state.carried);
+    for (UnobservedLandmark& e : *written) test_visibility(e);
+  } else {
+    for (const UnobservedLandmark& carried : state.carried) {
+      UnobservedLandmark e = carried;
+      test_visibility(e);
+    }
   }
   if (!write) {
     result->landmarks = static_cast<int64_t>(map.size()) + size_change + held_sightings;
@@ -821,11 +862,15 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   const bool deferred_writes =
       options_.defer_map_writes && !first && association.batch_updates && resampled_last_step_;
   std::vector<ParticleResult> results(n);
+  // Per particle the first with its state, and that particle's lookups.
+  std::vector<int> same_as(n, 0);
+  std::vector<StateLookups> lookups(n);
   if (first) {
     // All particles sit at the same pose and initialisation is deterministic:
     // build the first map once and share it.
+    LookUpState(0, association, &lookups[0]);
     SamplePose(0, context, frame, first, nullptr, &results[0]);
-    UpdateLandmarks(0, frame, association, /*write=*/true, &results[0]);
+    UpdateLandmarks(0, frame, association, lookups[0], /*write=*/true, &results[0]);
     for (int i = 1; i < n; ++i) {
       particles_[i].map = particles_[0].map;
       particles_[i].history = particles_[0].history;
@@ -836,8 +881,9 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     }
     summary.map_writes = 1;
   } else {
-    // The proposal's per-state work once per distinct state, then every particle.
-    const std::vector<int> same_as = FirstOfSameState();
+    // The proposal's and the map lookups' per-state work once per distinct
+    // state, then every particle.
+    same_as = FirstOfSameState();
     std::vector<int> distinct;
     for (int i = 0; i < n; ++i)
       if (same_as[i] == i) distinct.push_back(i);
@@ -845,10 +891,12 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     pool_->ParallelFor(static_cast<int>(distinct.size()), [&](int d) {
       const int i = distinct[d];
       densities[i] = proposal_->PrepareParticle(ParticleView{i, &particles_[i]});
+      LookUpState(i, association, &lookups[i]);
     });
     pool_->ParallelFor(n, [&](int i) {
       SamplePose(i, context, frame, first, densities[same_as[i]].get(), &results[i]);
-      UpdateLandmarks(i, frame, association, /*write=*/!deferred_writes, &results[i]);
+      UpdateLandmarks(i, frame, association, lookups[same_as[i]], /*write=*/!deferred_writes,
+                      &results[i]);
     });
     if (!deferred_writes) summary.map_writes = n;
   }
@@ -903,7 +951,8 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     summary.map_writes = static_cast<int>(writers.size());
     std::vector<ParticleResult> written(writers.size());
     pool_->ParallelFor(static_cast<int>(writers.size()), [&](int k) {
-      UpdateLandmarks(writers[k], frame, association, /*write=*/true, &written[k]);
+      UpdateLandmarks(writers[k], frame, association, lookups[same_as[writers[k]]], /*write=*/true,
+                      &written[k]);
       ParticleResult expected = results[writers[k]];
       written[k].log_prior = expected.log_prior;  // SamplePose's, not repeated
       written[k].log_q = expected.log_q;

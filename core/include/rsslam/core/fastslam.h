@@ -172,6 +172,7 @@ class FastSlam {
  private:
   struct FrameAssociation;
   struct ParticleResult;
+  struct StateLookups;
   class ThreadPool;
   // The first sighting a feature gives (the inputs of its landmark), or false
   // when it gives no landmark (no valid 3D point).
@@ -200,8 +201,12 @@ class FastSlam {
   // the counts into *result, and with `write` the particle's new map and
   // lists. Without it (batch updates only) the particle keeps the last step's,
   // and result->landmarks is counted from what would be written.
+  // `state`: LookUpState() of the particle's state before this step.
   void UpdateLandmarks(int i, const FrameMeasurements& frame, const FrameAssociation& association,
-                       bool write, ParticleResult* result);
+                       const StateLookups& state, bool write, ParticleResult* result);
+  // What particle i's landmark update reads from its state (before
+  // SamplePose extends its path): once for all copies of that state.
+  void LookUpState(int i, const FrameAssociation& association, StateLookups* out) const;
   // Per particle, the first particle with the same state (resampled copies
   // of one particle that no step has moved since): PrepareParticle's unit.
   std::vector<int> FirstOfSameState() const;
