@@ -293,6 +293,8 @@ struct FirstSightingCase {
   int active_window = 10;
   bool ids_in_first_seen_order = true;  // else the simulator's point ids (not monotonic)
   bool defer_map_writes = true;
+  bool share_state_work = true;
+  bool reassociate = false;  // one recent track onto an older landmark at step 15
   double ess_threshold = 0.9;
   double proposal_noise = 1;  // times the odometry proposal's 1 cm and 0.003 rad
 };
@@ -300,11 +302,13 @@ struct FirstSightingCase {
 struct FirstSightingRun {
   std::vector<StepSummary> steps;
   std::vector<LandmarkMap> maps;  // per particle, the unused prior landmark removed
+  std::vector<std::vector<UnobservedLandmark>> lists;  // per particle, at the end
   int first_sightings_held = 0;   // by the best particle at the end
 };
 
-// Every step's estimates and counts and every particle's map, bit for bit.
-void ExpectSameBits(const FirstSightingRun& a, const FirstSightingRun& b) {
+// Every step's estimates and counts and every particle's map (and, with
+// `lists`, its unobserved list), bit for bit.
+void ExpectSameBits(const FirstSightingRun& a, const FirstSightingRun& b, bool lists = false) {
   ASSERT_EQ(a.steps.size(), b.steps.size());
   for (size_t k = 0; k < a.steps.size(); ++k) {
     const StepSummary &x = a.steps[k], &y = b.steps[k];
@@ -333,6 +337,21 @@ void ExpectSameBits(const FirstSightingRun& a, const FirstSightingRun& b) {
       EXPECT_EQ(l.last_observed_frame, o.last_observed_frame);
     });
   }
+  if (!lists) return;
+  ASSERT_EQ(a.lists.size(), b.lists.size());
+  for (size_t i = 0; i < a.lists.size(); ++i) {
+    ASSERT_EQ(a.lists[i].size(), b.lists[i].size()) << "particle " << i;
+    for (size_t j = 0; j < a.lists[i].size(); ++j) {
+      const UnobservedLandmark &x = a.lists[i][j], &y = b.lists[i][j];
+      EXPECT_EQ(x.id, y.id);
+      EXPECT_EQ(x.predicted_since_seen, y.predicted_since_seen) << "landmark " << x.id;
+      // A landmark, a held sighting or a tombstone alike.
+      EXPECT_EQ(x.landmark == nullptr, y.landmark == nullptr) << "landmark " << x.id;
+      EXPECT_EQ(x.first_sighting == nullptr, y.first_sighting == nullptr) << "landmark " << x.id;
+      EXPECT_EQ(std::memcmp(x.q_w.data(), y.q_w.data(), 3 * sizeof(double)), 0);
+      EXPECT_TRUE(SameBits(x.w, y.w));
+    }
+  }
 }
 
 FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
@@ -345,6 +364,7 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   options.seed = 4;
   options.resampling.ess_threshold = c.ess_threshold;
   options.defer_map_writes = c.defer_map_writes;
+  options.share_state_work = c.share_state_work;
   options.active_window = c.active_window;
   options.far_points_inverse_depth = c.kind == SensorKind::kStereo;
   options.linearity_threshold = 0.4;  // both XYZ and inverse-depth stereo points
@@ -364,6 +384,13 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
   std::unordered_map<int64_t, std::pair<int64_t, int>> ids;  // track -> (id, first frame)
   FirstSightingRun run;
   for (int i = 0; i < 30; ++i) {
+    if (c.reassociate && i == 15) {
+      std::vector<int64_t> landmark_ids = slam.BestMap().Keys();
+      landmark_ids.erase(std::remove(landmark_ids.begin(), landmark_ids.end(), unused_id),
+                         landmark_ids.end());
+      EXPECT_GT(landmark_ids.size(), 2u);
+      slam.Reassociate(landmark_ids.back(), landmark_ids[landmark_ids.size() / 2]);
+    }
     FrameMeasurements f = sc.sim->Frame(i);
     std::vector<Feature> kept;
     for (Feature& feat : f.features) {
@@ -389,6 +416,8 @@ FirstSightingRun RunFirstSightingCase(const FirstSightingCase& c, bool eager) {
     EXPECT_TRUE(map.Erase(unused_id));
     run.maps.push_back(map);
   }
+  for (const Particle& p : slam.particles())
+    run.lists.push_back(p.unobserved ? *p.unobserved : std::vector<UnobservedLandmark>());
   run.first_sightings_held = slam.particles()[slam.best_particle()].num_first_sightings;
   return run;
 }
@@ -429,13 +458,14 @@ TEST(FastSlam, FirstSightingsGiveTheSameBitsAsCreatingEveryLandmarkAtOnce) {
   }
 }
 
-// Writing the maps after resampling, only for the particles it keeps
-// (FastSlamOptions::defer_map_writes), gives the bits of writing every
-// particle's map as it is weighed: the steps' estimates and counts (the mean
-// landmark count over all particles, counted before resampling, included)
-// and every map.
-TEST(FastSlam, DeferredMapWritesGiveTheSameBits) {
-  std::vector<FirstSightingCase> cases(5);
+// The two speed-ups that must not change results: writing the maps after
+// resampling, only for the particles it keeps (defer_map_writes), and the
+// per-state work shared by resampled copies (share_state_work). Each, and
+// both, give the bits of neither: the steps' estimates and counts (the mean
+// landmark count over all particles, counted before resampling, included),
+// every map and every unobserved list.
+TEST(FastSlam, DeferredWritesAndSharedStateWorkGiveTheSameBits) {
+  std::vector<FirstSightingCase> cases(6);
   cases[1].fastslam2 = true;  // its proposal reads the particles' maps
   cases[2].kind = SensorKind::kMono;
   // Steps after a resampling that do not resample: a lower threshold, and a
@@ -443,30 +473,42 @@ TEST(FastSlam, DeferredMapWritesGiveTheSameBits) {
   cases[3].ess_threshold = 0.5;
   cases[3].proposal_noise = 0.03;
   cases[4].active_window = 0;  // no unobserved lists
+  // Loop closure's re-association between steps (it edits every particle's
+  // map and list on its own), and frames where two features share a landmark.
+  cases[5].reassociate = true;
   for (FirstSightingCase c : cases) {
     SCOPED_TRACE(std::string(c.kind == SensorKind::kMono ? "mono" : "stereo") +
                  (c.fastslam2 ? " fastslam2" : " odometry") + ", window " +
                  std::to_string(c.active_window) + ", ESS threshold " +
-                 std::to_string(c.ess_threshold));
-    const FirstSightingRun deferred = RunFirstSightingCase(c, false);
-    c.defer_map_writes = false;
-    const FirstSightingRun direct = RunFirstSightingCase(c, false);
-    ExpectSameBits(deferred, direct);
-    // Both ways were taken: after a resampling, a step that wrote fewer maps
-    // than particles (it resampled too), and one that wrote them all (it did
-    // not); the reference always writes them all.
+                 std::to_string(c.ess_threshold) + (c.reassociate ? ", re-associated" : ""));
+    c.defer_map_writes = c.share_state_work = false;
+    const FirstSightingRun reference = RunFirstSightingCase(c, false);
+    FirstSightingRun fast;
+    for (const auto& [defer, share] : {std::pair{true, false}, {false, true}, {true, true}}) {
+      SCOPED_TRACE(std::string(defer ? "deferred writes " : "") + (share ? "shared work" : ""));
+      c.defer_map_writes = defer;
+      c.share_state_work = share;
+      fast = RunFirstSightingCase(c, false);
+      ExpectSameBits(fast, reference, /*lists=*/true);
+    }
+    // Both ways of the deferred writes were taken (in the last run, both on):
+    // after a resampling, steps that wrote fewer maps than particles (they
+    // resampled too), and with the lower threshold steps that wrote them all
+    // (they did not). The reference writes them all.
     int fewer = 0, deferred_all = 0;
-    const int n = deferred.steps.front().num_particles;
-    for (size_t k = 1; k < deferred.steps.size(); ++k) {
-      EXPECT_EQ(direct.steps[k].map_writes, n) << "step " << k;
-      if (!deferred.steps[k - 1].resampled) {
-        EXPECT_EQ(deferred.steps[k].map_writes, n) << "step " << k;
-      } else if (deferred.steps[k].resampled) {
-        EXPECT_LT(deferred.steps[k].map_writes, n) << "step " << k;
-        EXPECT_GT(deferred.steps[k].map_writes, 0) << "step " << k;
-        ++fewer;
+    const int n = fast.steps.front().num_particles;
+    for (size_t k = 1; k < fast.steps.size(); ++k) {
+      EXPECT_EQ(reference.steps[k].map_writes, n) << "step " << k;
+      if (!fast.steps[k - 1].resampled) {
+        EXPECT_EQ(fast.steps[k].map_writes, n) << "step " << k;
+      } else if (fast.steps[k].resampled) {
+        // All of them when two features of one landmark made the step write
+        // as it weighs.
+        EXPECT_GT(fast.steps[k].map_writes, 0) << "step " << k;
+        EXPECT_LE(fast.steps[k].map_writes, n) << "step " << k;
+        fewer += fast.steps[k].map_writes < n;
       } else {
-        EXPECT_EQ(deferred.steps[k].map_writes, n) << "step " << k;
+        EXPECT_EQ(fast.steps[k].map_writes, n) << "step " << k;
         ++deferred_all;
       }
     }

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "rsslam/core/errors.h"
 #include "rsslam/frontends/image_io.h"
 #include "test_data.h"
 
@@ -185,6 +186,27 @@ TEST_F(PngDecode, LoadImageFallsBackForColour) {
   ASSERT_TRUE(cv::imwrite(path.string(), bgr));
   EXPECT_TRUE(Same(LoadImage(path.string(), ImageKind::kGray8), image));
   std::filesystem::remove(path);
+}
+
+// A directory, an empty file and a missing one: an InputError naming the path.
+TEST_F(PngDecode, LoadImageNamesAPathItCannotRead) {
+  ::rsslam::testing::TempDir tmp;
+  const std::string directory = (tmp.path() / "frame_dir.png").string();
+  std::filesystem::create_directory(directory);
+  const std::string empty = (tmp.path() / "empty.png").string();
+  std::ofstream(empty).close();
+  const std::string missing = (tmp.path() / "missing.png").string();
+  for (const auto& [path, expected] :
+       {std::pair{directory, "not a regular file"}, std::pair{empty, "empty"},
+        std::pair{missing, "not found"}}) {
+    try {
+      LoadImage(path, ImageKind::kGray8);
+      ADD_FAILURE() << path << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST_F(PngDecode, DatasetImagesGiveWhatLibpngGives) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <exception>
 #include <functional>
 #include <mutex>
@@ -221,8 +222,10 @@ struct FastSlam::ParticleResult {
   int deleted = 0;
   int64_t landmarks = 0;  // ParticleLandmarks(particle).size() after the update
 
-  bool operator==(const ParticleResult& o) const {
-    return log_likelihood == o.log_likelihood && log_prior == o.log_prior && log_q == o.log_q &&
+  // The same landmark update (UpdateLandmarks' two passes): the likelihood
+  // by its bits (a NaN equals itself), the counts; not SamplePose's densities.
+  bool SameUpdate(const ParticleResult& o) const {
+    return std::memcmp(&log_likelihood, &o.log_likelihood, sizeof(double)) == 0 &&
            associated == o.associated && gated == o.gated && created == o.created &&
            deleted == o.deleted && landmarks == o.landmarks;
   }
@@ -501,7 +504,8 @@ void FastSlam::LookUpState(int i, const FrameAssociation& association, StateLook
     if (b < before.size() && before[b].id == id) {
       carried.push_back(before[b++]);
     } else if (const FirstSighting* s = association.unobserved_sightings[j]) {
-      // Made last step, unobserved now: no particle has deleted it yet.
+      // Made at the last update step (seen then, not in the last list),
+      // unobserved now: no particle has deleted it yet.
       UnobservedLandmark e{id, nullptr, s, 0};
       const SE3* pose = PoseAtStep(particle.history.get(), s->step);
       if (!pose) throw std::logic_error("first sighting older than the particle's path");
@@ -883,7 +887,11 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
   } else {
     // The proposal's and the map lookups' per-state work once per distinct
     // state, then every particle.
-    same_as = FirstOfSameState();
+    if (options_.share_state_work) {
+      same_as = FirstOfSameState();
+    } else {
+      std::iota(same_as.begin(), same_as.end(), 0);
+    }
     std::vector<int> distinct;
     for (int i = 0; i < n; ++i)
       if (same_as[i] == i) distinct.push_back(i);
@@ -953,10 +961,9 @@ StepSummary FastSlam::Step(const FrameMeasurements& frame, const std::optional<S
     pool_->ParallelFor(static_cast<int>(writers.size()), [&](int k) {
       UpdateLandmarks(writers[k], frame, association, lookups[same_as[writers[k]]], /*write=*/true,
                       &written[k]);
-      ParticleResult expected = results[writers[k]];
-      written[k].log_prior = expected.log_prior;  // SamplePose's, not repeated
-      written[k].log_q = expected.log_q;
-      if (!(written[k] == expected))
+      // A bug, not bad input: the step is left half done and the filter
+      // with it.
+      if (!written[k].SameUpdate(results[writers[k]]))
         throw std::logic_error("FastSlam: particle " + std::to_string(writers[k]) +
                                "'s map update differs from its counted update");
     });

@@ -26,6 +26,8 @@ void BindFastSlamOptions(Binder& b, FastSlamOptions* o) {
   b.Field("active_window", &o->active_window, "frames a landmark counts as recently seen");
   b.Field("defer_map_writes", &o->defer_map_writes,
           "after a resampling, write only the resampled particles' maps; results do not change");
+  b.Field("share_state_work", &o->share_state_work,
+          "resampled copies share the work on their common state; results do not change");
   b.Field("inverse_depth_rho0", &o->inverse_depth_rho0, "1/m, mono initial inverse depth");
   b.Field("inverse_depth_sigma", &o->inverse_depth_sigma, "1/m");
   b.Field("linearity_threshold", &o->linearity_threshold,

@@ -19,6 +19,9 @@ namespace rsslam {
 namespace {
 
 std::vector<unsigned char> ReadBytes(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(path, 0, "image path is not a regular file");
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, 0, "cannot open image file");
   // One read of the file's size: through a stream iterator, byte by byte, the

@@ -151,6 +151,7 @@ class BinaryLinearIndex : public DescriptorIndex {
     for (int i = 0; i < queries.rows; ++i) {
       std::fill(q.begin(), q.end(), 0);
       std::memcpy(q.data(), queries.ptr(i), bytes_);
+      static_assert(std::is_same_v<int, int32_t>, "reverse_best is passed as int32_t");
       if (reverse_best) {
         HammingDistancesAndNearest(data_.data(), rows_, words_, q.data(), i, d.data(),
                                    reverse_distance.data(), reverse_best->data());

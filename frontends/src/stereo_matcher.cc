@@ -74,6 +74,8 @@ std::vector<StereoMatch> StereoMatcher::Match(const cv::Mat& left_image, const F
                                               StereoReport* report) const {
   if (left_image.size() != right_image.size())
     throw std::invalid_argument("stereo images differ in size");
+  if (left_image.type() != CV_8UC1 || right_image.type() != CV_8UC1)
+    throw std::invalid_argument("stereo matching needs 8-bit grey images");
   if (left.size() > 0 && right.size() > 0 && left.descriptors.type() != right.descriptors.type())
     throw std::invalid_argument("stereo descriptor types differ");
   StereoReport rep;

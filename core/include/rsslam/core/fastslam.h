@@ -16,8 +16,14 @@
 //     first sighting (particle.h), and enters a particle's map only when the
 //     track is seen again or leaves the unobserved window: the results are
 //     the same bits as creating it in every map at once.
+//     What reads only a particle's state before the step (the proposal's
+//     PrepareParticle, the map lookups) is done once for all resampled
+//     copies of one state.
 //  3. Normalise the weights (log-sum-exp), estimate (weighted mean, best
 //     particle, NEES), resample when ESS / N is below the threshold.
+//     With defer_map_writes, after a resampling step, step 2 only weighs
+//     and counts, and the maps are written here, for the particles the
+//     resampling keeps (all of them if it does not resample): the same bits.
 // The output is bit-identical for any num_threads (the work of a particle
 // depends only on that particle and its stream).
 #pragma once
@@ -78,9 +84,15 @@ struct FastSlamOptions {
   // After a resampling step, the next step first only weighs every particle
   // and counts its landmarks, and writes the maps after resampling, for the
   // particles it keeps (their copies share them): RS-SLAM's peaked weights
-  // keep 2 to 7 of 100. The same results (tested) at about a third of the
-  // update's time; false: every particle writes its map as it is weighed.
+  // keep 2 to 7 of 100. The same results (tested); on KITTI 01 (100
+  // particles, rs_stereo_3pt) the CPU a frame fell from 54 to 40 ms. false:
+  // every particle writes its map as it is weighed.
   bool defer_map_writes = true;
+  // Resampled copies of one particle that no step has moved since (the same
+  // path, map, lists and pose) share the work that reads only that state:
+  // the proposal's PrepareParticle and the map lookups. The same results
+  // (tested); false: every particle does its own.
+  bool share_state_work = true;
 
   // Monocular initialisation (Civera et al. 2008, sec. III-C): inverse depth
   // rho0 +- sigma_rho (1/m), converted to XYZ when the linearity index falls

@@ -61,13 +61,13 @@ struct StepSummary {
   double position_error = kNaN;  // m
 
   // Wall time, ms.
-  double prepare_ms = 0;    // Proposal::Prepare
-  double particles_ms = 0;  // sampling, landmark updates, weights (parallel)
-  double resample_ms = 0;   // resampling and the deferred map writes
+  double prepare_ms = 0;    // Proposal::Prepare, the association
+  double particles_ms = 0;  // per-state work, sampling, landmark updates (parallel)
+  double resample_ms = 0;   // weights, estimates, resampling, the deferred map writes
   double total_ms = 0;
   // Particles whose map and lists this step wrote: all of them, or, when the
   // writes were deferred (FastSlamOptions::defer_map_writes), those the
-  // resampling kept.
+  // resampling kept; 1 on the first step (one map for all), 0 on a held frame.
   int map_writes = 0;
 };
 
