@@ -735,20 +735,16 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     }
     held_sightings += e.first_sighting ? 1 : 0;
   };
-  std::shared_ptr<std::vector<UnobservedLandmark>> written;
-  if (write) {
-    written = std::make_shared<std::vector<UnobservedLandmark>>(state.carried);
-    for (UnobservedLandmark& e : *written) test_visibility(e);
-  } else {
+  if (!write) {
     for (const UnobservedLandmark& carried : state.carried) {
       UnobservedLandmark e = carried;
       test_visibility(e);
     }
-  }
-  if (!write) {
     result->landmarks = static_cast<int64_t>(map.size()) + size_change + held_sightings;
     return;
   }
+  auto written = std::make_shared<std::vector<UnobservedLandmark>>(state.carried);
+  for (UnobservedLandmark& e : *written) test_visibility(e);
   particle.unobserved = std::move(written);
   particle.first_sightings = association.sightings;
   particle.num_first_sightings = held_sightings;
