@@ -184,6 +184,42 @@ TEST(LandmarkEkf, GateRejectsOutliersWithoutChangingTheState) {
   EXPECT_EQ(l.P, before.P);
 }
 
+// Innovation gives UpdateLandmark's statistics and gate decision, bit for bit,
+// and leaves the landmark as it was: FastSLAM's count-only pass weighs the
+// particles with it (fastslam.h, defer_map_writes).
+TEST(LandmarkEkf, InnovationIsTheUpdatesStatisticsWithoutTheUpdate) {
+  std::mt19937 gen(21);
+  std::normal_distribution<double> n(0, 1);
+  int updated = 0, gated = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    for (int dim : {2, 3}) {
+      Landmark l;
+      l.x << n(gen), n(gen), 4 + std::abs(n(gen));
+      const Eigen::Matrix3d A = Eigen::Matrix3d::NullaryExpr([&] { return 0.1 * n(gen); });
+      l.P = A * A.transpose() + 1e-3 * Eigen::Matrix3d::Identity();
+      const SensorModel sensor = Stereo();
+      const Prediction pred = Predict(sensor, l, SE3());
+      // Innovations from well inside the gate to far outside it.
+      const Eigen::Vector3d z = pred.z + Eigen::Vector3d(n(gen), n(gen), n(gen)) * (trial % 10);
+      const Eigen::Matrix3d R = sensor.Noise(z, 1.0, Feature::kNone);
+      const Landmark before = l;
+      const EkfUpdateResult statistics = Innovation(l, dim, z, pred.z, pred.H_landmark, R, 16.27);
+      const EkfUpdateResult update = UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, R, 16.27);
+      EXPECT_EQ(statistics.valid, update.valid);
+      EXPECT_EQ(statistics.updated, update.updated);
+      EXPECT_EQ(std::memcmp(&statistics.mahalanobis2, &update.mahalanobis2, sizeof(double)), 0);
+      EXPECT_EQ(std::memcmp(&statistics.log_det_2pi_S, &update.log_det_2pi_S, sizeof(double)), 0);
+      EXPECT_EQ(statistics.innovation, update.innovation);
+      EXPECT_EQ(statistics.S, update.S);
+      EXPECT_EQ(update.updated, !(l.x == before.x && l.P == before.P));
+      updated += update.updated;
+      gated += !update.updated;
+    }
+  }
+  EXPECT_GT(updated, 50);  // both decisions occur
+  EXPECT_GT(gated, 50);
+}
+
 // 10^4 updates of one landmark from a moving camera, for every sensor and
 // both parameterisations: P stays symmetric positive definite, and the
 // estimate converges to the true point.

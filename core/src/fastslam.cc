@@ -663,10 +663,13 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
         second_view && options_.epipolar_second_view
             ? EpipolarDistanceOf(sensor_, l, T_w_c, z.head<2>(), noise.topLeftCorner<2, 2>())
             : EpipolarDistance();
+    // Counting only, the state update itself is not needed (nothing counted
+    // reads the landmark's estimate): its statistics and gate decision.
     const EkfUpdateResult upd =
         second_view ? UpdateInverseDepthAtSecondView(&l, sensor_, T_w_c, z.head<2>(),
                                                      noise.topLeftCorner<2, 2>(), gate)
-                    : UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, noise, gate);
+        : write     ? UpdateLandmark(&l, dim, z, pred.z, pred.H_landmark, noise, gate)
+                    : Innovation(l, dim, z, pred.z, pred.H_landmark, noise, gate);
     if (!upd.valid) {
       // S not positive definite: no information from this measurement.
       ++result->gated;
@@ -688,7 +691,7 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
       ++result->associated;
       ++l.num_observed;
       l.last_observed_frame = frame.frame_index;
-      if (l.kind == LandmarkKind::kInverseDepth &&
+      if (write && l.kind == LandmarkKind::kInverseDepth &&
           LinearityIndex(l, T_w_c.translation()) < options_.linearity_threshold)
         ConvertToXyz(&l);
     } else {

@@ -165,8 +165,10 @@ bool ConvertToXyz(Landmark* l) {
 
 namespace {
 
-template <int D>
-EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
+// Without kApply the landmark is only read: the statistics and the gate
+// decision by the same operations, without the update.
+template <int D, bool kApply>
+EkfUpdateResult UpdateFixed(const Landmark& prior, Landmark* l, double gate, const Eigen::Vector3d& z,
                             const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H3,
                             const Eigen::Matrix3d& R3) {
   using MatD = Eigen::Matrix<double, D, D>;
@@ -174,7 +176,7 @@ EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
   const Eigen::Matrix<double, D, 3> H = H3.topRows<D>();
   const MatD R = R3.topLeftCorner<D, D>();
   const VecD nu = z.head<D>() - z_hat.head<D>();
-  const Eigen::Matrix<double, 3, D> PHt = l->P * H.transpose();
+  const Eigen::Matrix<double, 3, D> PHt = prior.P * H.transpose();
   MatD S = H * PHt + R;
   S = 0.5 * (S + S.transpose()).eval();
   EkfUpdateResult result;
@@ -187,36 +189,31 @@ EkfUpdateResult UpdateFixed(Landmark* l, double gate, const Eigen::Vector3d& z,
   result.mahalanobis2 = nu.dot(S_inv * nu);
   result.log_det_2pi_S = log_det + D * std::log(2.0 * M_PI);
   if (!(result.mahalanobis2 <= gate)) return result;
+  result.updated = true;
+  if constexpr (!kApply) return result;
   const Eigen::Matrix<double, 3, D> K = PHt * S_inv;
   l->x += K * nu;
   // Joseph form: stays symmetric positive semi-definite under rounding.
   const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
   Eigen::Matrix3d P = IKH * l->P * IKH.transpose() + K * R * K.transpose();
   l->P = 0.5 * (P + P.transpose());
-  result.updated = true;
   return result;
-}
-
-EkfUpdateResult Dispatch(Landmark* l, double gate, int dim, const Eigen::Vector3d& z,
-                         const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
-                         const Eigen::Matrix3d& R) {
-  if (dim == 2) return UpdateFixed<2>(l, gate, z, z_hat, H, R);
-  return UpdateFixed<3>(l, gate, z, z_hat, H, R);
 }
 
 }  // namespace
 
 EkfUpdateResult Innovation(const Landmark& landmark, int dim, const Eigen::Vector3d& z,
                            const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
-                           const Eigen::Matrix3d& R) {
-  Landmark copy = landmark;
-  return Dispatch(&copy, -1.0, dim, z, z_hat, H, R);
+                           const Eigen::Matrix3d& R, double gate) {
+  if (dim == 2) return UpdateFixed<2, false>(landmark, nullptr, gate, z, z_hat, H, R);
+  return UpdateFixed<3, false>(landmark, nullptr, gate, z, z_hat, H, R);
 }
 
 EkfUpdateResult UpdateLandmark(Landmark* landmark, int dim, const Eigen::Vector3d& z,
                                const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
                                const Eigen::Matrix3d& R, double gate) {
-  return Dispatch(landmark, gate, dim, z, z_hat, H, R);
+  if (dim == 2) return UpdateFixed<2, true>(*landmark, landmark, gate, z, z_hat, H, R);
+  return UpdateFixed<3, true>(*landmark, landmark, gate, z, z_hat, H, R);
 }
 
 bool IsSymmetricPositiveDefinite(const Eigen::Matrix3d& P, double tol) {

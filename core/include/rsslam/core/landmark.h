@@ -118,11 +118,14 @@ struct EkfUpdateResult {
   double log_det_2pi_S = 0;                              // log det(2 pi S)
 };
 
-// Innovation statistics only (no state change): nu = z - z_hat, S = H P H^T + R.
-// dim is 2 or 3; the unused rows and columns of H, R, z are ignored.
+// UpdateLandmark's statistics without the update: nu = z - z_hat,
+// S = H P H^T + R, and in `updated` whether UpdateLandmark with this gate
+// would change the landmark. The same bits as UpdateLandmark's result (one
+// code path). dim is 2 or 3; the unused rows and columns of H, R, z are ignored.
 EkfUpdateResult Innovation(const Landmark& landmark, int dim, const Eigen::Vector3d& z,
                            const Eigen::Vector3d& z_hat, const Eigen::Matrix3d& H,
-                           const Eigen::Matrix3d& R);
+                           const Eigen::Matrix3d& R,
+                           double gate = std::numeric_limits<double>::infinity());
 
 // EKF update in Joseph form, P <- (I - K H) P (I - K H)^T + K R K^T (Bucy &
 // Joseph; Bar-Shalom, Li, Kirubarajan, eq. 5.2.3-18), which keeps P
