@@ -190,13 +190,15 @@ EkfUpdateResult UpdateFixed(const Landmark& prior, Landmark* l, double gate, con
   result.log_det_2pi_S = log_det + D * std::log(2.0 * M_PI);
   if (!(result.mahalanobis2 <= gate)) return result;
   result.updated = true;
-  if constexpr (!kApply) return result;
-  const Eigen::Matrix<double, 3, D> K = PHt * S_inv;
-  l->x += K * nu;
-  // Joseph form: stays symmetric positive semi-definite under rounding.
-  const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
-  Eigen::Matrix3d P = IKH * l->P * IKH.transpose() + K * R * K.transpose();
-  l->P = 0.5 * (P + P.transpose());
+  if constexpr (kApply) {
+    // From the prior's P (l is the prior here), before l changes.
+    const Eigen::Matrix<double, 3, D> K = PHt * S_inv;
+    // Joseph form: stays symmetric positive semi-definite under rounding.
+    const Eigen::Matrix3d IKH = Eigen::Matrix3d::Identity() - K * H;
+    const Eigen::Matrix3d P = IKH * prior.P * IKH.transpose() + K * R * K.transpose();
+    l->x += K * nu;
+    l->P = 0.5 * (P + P.transpose());
+  }
   return result;
 }
 

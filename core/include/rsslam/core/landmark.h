@@ -111,7 +111,7 @@ bool ConvertToXyz(Landmark* landmark);
 // The result of one EKF update.
 struct EkfUpdateResult {
   bool valid = false;    // S was positive definite: the statistics below are set
-  bool updated = false;  // the state was changed (valid and inside the gate)
+  bool updated = false;  // the state was changed (Innovation: would be) (valid and inside the gate)
   Eigen::Vector3d innovation = Eigen::Vector3d::Zero();  // first dim entries used
   Eigen::Matrix3d S = Eigen::Matrix3d::Zero();           // innovation covariance
   double mahalanobis2 = 0;                               // nu^T S^-1 nu
