@@ -507,9 +507,8 @@ void FastSlam::LookUpState(int i, const FrameAssociation& association, StateLook
       // Made at the last update step (seen then, not in the last list),
       // unobserved now: no particle has deleted it yet.
       UnobservedLandmark e{id, nullptr, s, 0};
-      const SE3* pose = PoseAtStep(particle.history.get(), s->step);
-      if (!pose) throw std::logic_error("first sighting older than the particle's path");
-      association.sightings->HomogeneousWorld(*s, *pose, &e.q_w, &e.w);
+      association.sightings->HomogeneousWorld(*s, PoseAtSighting(particle.history.get(), *s), &e.q_w,
+                                              &e.w);
       carried.push_back(e);
     } else {
       lookup_at.push_back(carried.size());
@@ -541,10 +540,8 @@ void FastSlam::UpdateLandmarks(int i, const FrameMeasurements& frame,
     recent_poses.push_back(&h->T_w_c);
   auto pose_at_sighting = [&](const FirstSighting& sighting) -> const SE3& {
     const size_t back = static_cast<size_t>(step_ - sighting.step);
-    const SE3* pose = back < recent_poses.size() ? recent_poses[back]
-                                                 : PoseAtStep(particle.history.get(), sighting.step);
-    if (!pose) throw std::logic_error("first sighting older than the particle's path");
-    return *pose;
+    return back < recent_poses.size() ? *recent_poses[back]
+                                      : PoseAtSighting(particle.history.get(), sighting);
   };
   auto make_landmark = [&](const FirstSighting& sighting) {
     return sightings.MakeLandmark(sighting, pose_at_sighting(sighting));

@@ -122,11 +122,14 @@ const FirstSighting* HeldFirstSighting(const FirstSightings& table, const FirstS
   return unobserved ? unobserved->first_sighting : nullptr;
 }
 
-Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
-  const SE3* T_w_c = PoseAtStep(particle_.history.get(), s.step);
-  // The filter only keeps sightings younger than every particle's path.
+const SE3& PoseAtSighting(const PoseHistory* newest, const FirstSighting& sighting) {
+  const SE3* T_w_c = PoseAtStep(newest, sighting.step);
   if (!T_w_c) throw std::logic_error("first sighting older than the particle's path");
-  return particle_.first_sightings->MakeLandmark(s, *T_w_c);
+  return *T_w_c;
+}
+
+Landmark ParticleLandmarks::Make(const FirstSighting& s) const {
+  return particle_.first_sightings->MakeLandmark(s, PoseAtSighting(particle_.history.get(), s));
 }
 
 const Landmark* ParticleLandmarks::Find(int64_t id) {

@@ -72,6 +72,11 @@ struct FirstSighting {
   double pixel_sigma = 0;
 };
 
+// The particle's pose at the sighting's step, from its path `newest`. The
+// filter keeps only sightings younger than every particle's path: a path
+// that does not reach the step is a bug (std::logic_error).
+const SE3& PoseAtSighting(const PoseHistory* newest, const FirstSighting& sighting);
+
 // The first sightings all particles hold after a step, ascending by id, with
 // what a monocular one needs besides its pixel. One table for all particles;
 // the sightings are shared with the next step's table, so a pointer to one
